@@ -1,0 +1,8 @@
+"""Includes every resource router under /api/v1."""
+
+from fastapi import APIRouter
+
+from backend.api.routes import health
+
+api_router = APIRouter()
+api_router.include_router(health.router)

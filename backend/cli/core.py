@@ -1,0 +1,202 @@
+"""Core commands: config, db, token, worker, up, health, probe, cancel."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import typer
+
+from backend.errors import ConfigError
+
+db_app = typer.Typer(help="Database migrations.", no_args_is_help=True)
+token_app = typer.Typer(help="API tokens.", no_args_is_help=True)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the core commands to `app`."""
+    app.command("config")(config)
+    app.command("worker")(worker)
+    app.command("up")(up)
+    app.command("health")(health)
+    app.command("probe")(probe)
+    app.command("cancel")(cancel)
+    app.add_typer(db_app, name="db")
+    app.add_typer(token_app, name="token")
+
+
+def config(as_json: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
+    """Print the effective settings (secrets masked)."""
+    from backend.config import get_settings
+
+    values = _settings_or_exit(get_settings).masked()
+    if as_json:
+        typer.echo(json.dumps(values, indent=2))
+        return
+    width = max(len(k) for k in values)
+    for key, value in values.items():
+        typer.echo(f"DEXLAB_{key.upper():<{width}}  {value}")
+
+
+def _settings_or_exit(loader):  # noqa: ANN001, ANN202
+    from pydantic import ValidationError
+
+    try:
+        return loader()
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = str(err["loc"][0]) if err.get("loc") else "?"
+        raise ConfigError(field, f"invalid value ({err['msg']})", "Fix or unset the variable.") from exc
+
+
+@db_app.command("upgrade")
+def db_upgrade(revision: str = typer.Argument("head")) -> None:
+    """Apply migrations up to REVISION (default: head)."""
+    from backend.db import migrate
+    from backend.db.engine import check_database, get_engine
+
+    check_database(get_engine())
+    migrate.upgrade(revision)
+    typer.echo(f"database at revision {migrate.current_revision()}")
+
+
+@db_app.command("downgrade")
+def db_downgrade(revision: str = typer.Argument(..., help="Target revision, or 'base'.")) -> None:
+    """Revert migrations down to REVISION."""
+    from backend.db import migrate
+    from backend.db.engine import check_database, get_engine
+
+    check_database(get_engine())
+    migrate.downgrade(revision)
+    typer.echo(f"database at revision {migrate.current_revision()}")
+
+
+@db_app.command("current")
+def db_current() -> None:
+    """Print the database's migration revision."""
+    from backend.db import migrate
+    from backend.db.engine import check_database, get_engine
+
+    check_database(get_engine())
+    typer.echo(migrate.current_revision() or "none")
+
+
+@token_app.command("create")
+def token_create(
+    scope: str = typer.Option("read", "--scope", help="read, write or admin."),
+    name: str = typer.Option("", "--name", help="What the token is for."),
+    operator: str = typer.Option("", "--operator", help="Operator the token belongs to."),
+) -> None:
+    """Create a token; the token itself is printed alone on the last line (shown once)."""
+    from backend.db.engine import check_database, get_engine, session_scope
+    from backend.db.models import Scope
+    from backend.security import create_token
+
+    try:
+        chosen = Scope(scope)
+    except ValueError:
+        typer.secho(f"error: unknown scope {scope!r}; choose one of read, write, admin", err=True, fg="red")
+        raise typer.Exit(2) from None
+    check_database(get_engine())
+    with session_scope() as session:
+        row, raw = create_token(session, scope=chosen, name=name, operator=operator or None)
+        typer.echo(f"created {chosen.value} token {row.prefix}... (id {row.id}); store it now, it is not shown again:")
+    typer.echo(raw)
+
+
+def worker(
+    queues: str = typer.Option("train,eval,default", "--queues", "-Q", help="Queues to consume."),
+    concurrency: int = typer.Option(0, "--concurrency", "-c", help="Parallel tasks (default from settings)."),
+    name: str = typer.Option("", "--name", "-n", help="Worker name (default worker-<pid>@<host>)."),
+    loglevel: str = typer.Option("INFO", "--loglevel"),
+) -> None:
+    """Run a Celery worker process that executes training and evaluation jobs."""
+    import os
+
+    from backend.config import get_settings
+    from backend.db.engine import check_database, get_engine
+    from worker.preflight import check_broker
+
+    settings = _settings_or_exit(get_settings)
+    check_database(get_engine())
+    check_broker(settings.broker_url)
+    from worker.celery_app import app as celery_app
+
+    node = name or f"worker-{os.getpid()}@%h"
+    celery_app.worker_main(["worker", "-Q", queues, "--pool", "threads", "-c",
+                            str(concurrency or settings.worker_concurrency), "-n", node,
+                            "--loglevel", loglevel, "--without-gossip", "--without-mingle"])
+
+
+def up(
+    no_worker: bool = typer.Option(False, "--no-worker", help="Do not start a worker."),
+    task: str = typer.Option("bottle", "--robot-task", help="Task of the simulated robot endpoint."),
+) -> None:
+    """Migrate, then run API, gateway, worker and simulated robot until Ctrl-C."""
+    from backend.supervisor import run_system
+
+    raise typer.Exit(run_system(start_worker=not no_worker, robot_task=task))
+
+
+def health() -> None:
+    """Ask the running API for its health and print it."""
+    from backend.cli.client import ApiClient
+
+    typer.echo(json.dumps(ApiClient().get("/health"), indent=2))
+
+
+def probe(
+    steps: int = typer.Option(10, help="Steps of the probe job."),
+    step_seconds: float = typer.Option(0.1, help="Seconds per step."),
+    detach: bool = typer.Option(False, "--detach", help="Return right after queueing."),
+) -> None:
+    """Queue a probe job (no training) to check queue, worker, progress and heartbeats end to end."""
+    from backend.db.engine import check_database, get_engine, session_scope
+    from backend.runs_service import create_run
+    from worker.jobs.dispatch import send_run
+
+    check_database(get_engine())
+    with session_scope() as session:
+        run = create_run(session, kind="probe", algorithm="probe", task="none",
+                         config={"steps": steps, "step_seconds": step_seconds}, created_by="cli")
+    send_run(run)
+    if not detach:
+        _wait_for_run(run.id)
+    typer.echo(run.id)
+
+
+def cancel(run_id: int = typer.Argument(..., help="Run id.")) -> None:
+    """Cancel a queued or running run (a running one stops within seconds)."""
+    from backend.db.engine import session_scope
+    from worker.jobs.runs import request_cancel
+
+    with session_scope() as session:
+        run = request_cancel(session, run_id)
+        if run is None:
+            typer.secho(f"error: no run {run_id}", err=True, fg="red")
+            raise typer.Exit(1)
+        typer.echo(f"run {run_id}: {run.status}{' (stopping)' if run.status == 'running' else ''}")
+
+
+def _wait_for_run(run_id: int, poll: float = 0.5) -> str:
+    """Show a progress bar until the run finishes; returns its final status."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from backend.db.engine import get_sessionmaker
+    from backend.db.models import Run, RunStatus
+
+    with Progress(TextColumn("run {task.fields[run]}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                  TextColumn("{task.fields[status]} {task.fields[msg]}"), TimeElapsedColumn(),
+                  transient=False) as bar:
+        handle = bar.add_task("run", total=1.0, run=run_id, status="queued", msg="")
+        while True:
+            with get_sessionmaker()() as session:
+                run = session.get(Run, run_id)
+                status, progress, msg, error = run.status, run.progress, run.progress_message, run.error
+            bar.update(handle, completed=progress, status=status, msg=msg[:60])
+            if RunStatus(status).finished:
+                break
+            time.sleep(poll)
+    if status != RunStatus.succeeded.value:
+        typer.secho(f"run {run_id} {status}" + (f": {error.splitlines()[0]}" if error else ""), err=True, fg="red")
+    return status

@@ -1,0 +1,1 @@
+"""Database layer: engine and sessions (`engine`), typed ORM tables (`models`)."""

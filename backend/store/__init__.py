@@ -1,0 +1,1 @@
+"""Data access helpers shared by the API, the gateway and the workers."""

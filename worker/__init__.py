@@ -1,0 +1,1 @@
+"""Celery workers: the job queue app, training and evaluation jobs, simulation, learning, robot endpoint."""

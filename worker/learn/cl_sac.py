@@ -1,0 +1,69 @@
+"""CL-SAC, the paper's method (Algorithm 1, Phase 2): BC+SAC plus a contrastive projection head.
+
+The actor minimises  lambda * E[alpha log pi - min Q] + xi4 * L_CL  (eq. 10), where L_CL is the InfoNCE
+of eq. (11) over a batch of expert pairs: for expert state s_j the positive pair is
+(g(s_j, a_j^E), g(s_j, a_j^pi)) with a_j^pi ~ pi(.|s_j) reparameterised, and the other batch entries'
+actor embeddings are the negatives (SimCLR form, cosine similarity / tau_CL).
+
+Eq. (11) as printed puts only the diagonal pairs in the denominator; that reading is degenerate (it is
+minimised by making all positive similarities equal, not high), so we use the SimCLR form the paper
+cites: the denominator runs over sim(h_E(j), h_A(k)) for all k.
+
+Q-normalisation: the +1000 success reward drives |Q| to ~5e4, beside which xi4 * L_CL (~ln B) is noise.
+With ``q_norm="mean_abs"`` the SAC term is divided by mean|Q(s, a_pi)| (detached, as in TD3+BC), which
+leaves the SAC gradient's direction and the critic untouched and keeps xi4 meaningful. The head g is
+trained jointly with the actor (one backward, one Adam over both) and is not part of the exported policy.
+"""
+
+import itertools
+
+import torch
+import torch.nn.functional as F
+
+from worker.learn.buffers import Batch
+from worker.learn.config import CLSACConfig
+from worker.learn.nets import ProjectionHead, adam
+from worker.learn.sac import SAC
+
+
+def info_nce(anchors: torch.Tensor, positives: torch.Tensor, temperature: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """InfoNCE with cosine similarity: row j's positive is positives[j], the other rows are negatives.
+
+    Returns the loss (mean over rows) and the top-1 accuracy of picking the positive.
+    """
+    logits = F.normalize(anchors, dim=-1) @ F.normalize(positives, dim=-1).T / temperature
+    labels = torch.arange(logits.shape[0], device=logits.device)
+    loss = F.cross_entropy(logits, labels)
+    accuracy = (logits.argmax(dim=1) == labels).float().mean()
+    return loss, accuracy
+
+
+class CLSAC(SAC):
+    """SAC whose actor loss carries xi4 * InfoNCE(g(s_E, a_E), g(s_E, a_pi))."""
+
+    needs_expert_batch = True
+
+    def __init__(self, cfg: CLSACConfig, obs_dim: int, act_dim: int, device: torch.device):
+        super().__init__(cfg, obs_dim, act_dim, device)
+        self.head = ProjectionHead(obs_dim, act_dim, cfg.cl_hidden_sizes, cfg.cl_dim).to(device)
+        # joint training: one optimiser over actor and head, both driven by the same backward pass
+        self.actor_opt = adam(itertools.chain(self.actor.parameters(), self.head.parameters()), cfg.lr)
+
+    def actor_objective(self, sac_term: torch.Tensor, q_pi: torch.Tensor,
+                        expert: Batch | None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        if expert is None:
+            raise ValueError("CL-SAC needs an expert batch for its contrastive term")
+        scale = 1.0 / q_pi.detach().abs().mean().clamp_min(1e-6) if self.cfg.q_norm == "mean_abs" else 1.0
+        expert_pi, _, _ = self.actor.sample(expert.obs)
+        cl_loss, accuracy = info_nce(self.head(expert.obs, expert.actions), self.head(expert.obs, expert_pi),
+                                     self.cfg.cl_temperature)
+        loss = scale * sac_term + self.cfg.cl_weight * cl_loss
+        metrics = {
+            "losses/cl_loss": cl_loss.detach(),
+            "diag/cl_accuracy": accuracy,
+            "diag/q_scale": torch.as_tensor(scale).detach(),
+        }
+        return loss, metrics
+
+    def _stateful(self) -> list[str]:
+        return [*super()._stateful(), "head"]

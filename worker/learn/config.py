@@ -1,0 +1,303 @@
+"""Hyper-parameters for every learning algorithm, importable without torch.
+
+The REST API validates job specs with :func:`resolve_config`; the worker resolves the same dict again
+before training. Each algorithm has one dataclass; the ``paper`` preset follows Table II and Section IV
+of the paper (gamma 0.98, lr 7.3e-4, batch 512, 2 x 256 networks, replay 3e5, tau 0.005, alpha 1),
+the ``fast`` preset is sized for a 2-core CPU.
+"""
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass
+from typing import Any, Literal
+
+ALGORITHMS = ("bc", "sac", "bc-sac", "cl-sac", "awac", "ppo")
+PRESETS = ("paper", "fast")
+
+
+@dataclass
+class CommonConfig:
+    """Fields shared by every algorithm."""
+
+    total_env_steps: int = 30_000
+    """Training budget in environment steps (BC: gradient updates, it never steps the env)."""
+    eval_every: int = 5_000
+    """Run a deterministic evaluation every this many steps (0 = only at the end)."""
+    eval_episodes: int = 20
+    """Episodes per evaluation, each seeded from the run seed."""
+    checkpoint_every: int = 10_000
+    """Write a resumable checkpoint every this many steps (0 = never)."""
+    keep_checkpoints: int = 2
+    """How many of the newest checkpoints to keep on disk."""
+    log_every: int = 1_000
+    """Flush training metrics at least every this many steps (and every log_interval_s seconds)."""
+    log_interval_s: float = 5.0
+    """Flush training metrics at least this often in wall-clock seconds."""
+    convergence_threshold: float = 0.8
+    """Success rate theta for the convergence helper (reached and held for 3 evaluations)."""
+    hidden_sizes: tuple[int, ...] = (256, 256)
+    """Hidden layer widths of every network (Table II: 2 x 256)."""
+    gamma: float = 0.98
+    """Discount factor."""
+    lr: float = 7.3e-4
+    """Adam learning rate for all networks."""
+    batch_size: int = 256
+    """Mini-batch size of each gradient update."""
+    reward_scale: float = 1.0
+    """Multiply env rewards by this before learning (logged returns stay unscaled)."""
+    obs_norm: Literal["none", "demos"] = "none"
+    """Observation normalisation: none, or fixed mean/std of the demonstration states."""
+    torch_threads: int = 2
+    """torch.set_num_threads for the learner (0 = leave torch's default)."""
+
+
+@dataclass
+class BCConfig(CommonConfig):
+    """Phase 1 of Algorithm 1: MSE of the policy's tanh mean action on the expert actions."""
+
+    total_env_steps: int = 0
+    """BC never steps the environment; its budget is bc_updates."""
+    bc_updates: int = 3_000
+    """Gradient updates of behaviour cloning."""
+    bc_lr: float = 1e-3
+    """Adam learning rate of behaviour cloning."""
+    bc_weight_decay: float = 0.0
+    """Adam weight decay of behaviour cloning."""
+    eval_every: int = 1_000
+    """Evaluate every this many BC updates (0 = only at the end)."""
+    checkpoint_every: int = 1_000
+    """Checkpoint every this many BC updates (0 = never)."""
+    log_every: int = 200
+    """Flush BC metrics at least every this many updates."""
+
+
+@dataclass
+class SACConfig(CommonConfig):
+    """Soft actor-critic with twin critics and auto-tuned temperature."""
+
+    buffer_size: int = 300_000
+    """Replay capacity (Table II: 3e5)."""
+    tau: float = 0.005
+    """Polyak coefficient of the target critics."""
+    learning_starts: int = 1_000
+    """Env steps collected before the first update (random actions unless the actor is BC-initialised)."""
+    updates_per_step: int = 1
+    """Gradient updates per env step (update-to-data ratio)."""
+    alpha: float = 1.0
+    """Entropy temperature: the initial value when autotune, else the fixed value."""
+    autotune: bool = True
+    """Learn alpha towards target_entropy (SB3 'auto' starting at alpha)."""
+    target_entropy: float | None = None
+    """Target entropy for autotune (None = -action_dim)."""
+    log_std_min: float = -20.0
+    """Lower clamp of the actor's log standard deviation."""
+    log_std_max: float = 2.0
+    """Upper clamp of the actor's log standard deviation."""
+
+
+@dataclass
+class BCSACConfig(SACConfig):
+    """SAC whose actor starts from BC, with the anti-forgetting remedies used by CL-SAC too."""
+
+    bc_updates: int = 3_000
+    """Behaviour-cloning updates before RL (Phase 1)."""
+    bc_lr: float = 1e-3
+    """Adam learning rate of the BC phase."""
+    bc_weight_decay: float = 0.0
+    """Adam weight decay of the BC phase."""
+    init_log_std: float = -1.0
+    """After BC, the actor's log-std is reset to this constant so exploration does not wipe BC."""
+    demo_ratio: float = 0.25
+    """Fraction of every SAC batch drawn from the never-evicted demonstration buffer."""
+    critic_warmup_updates: int = 2_000
+    """Critic-only updates after BC before the actor and alpha start to move."""
+
+
+@dataclass
+class CLSACConfig(BCSACConfig):
+    """The paper's method: BC+SAC plus a contrastive projection head on the actor loss (eqs. 10-11)."""
+
+    cl_weight: float = 0.5
+    """xi4, the weight of the InfoNCE term in the actor loss."""
+    cl_temperature: float = 0.1
+    """tau_CL, temperature of the cosine-similarity InfoNCE."""
+    cl_hidden_sizes: tuple[int, ...] = (256, 256)
+    """Hidden widths of the projection head g(s, a)."""
+    cl_dim: int = 128
+    """Output size of the projection head."""
+    cl_batch_size: int = 256
+    """Expert pairs per InfoNCE batch, drawn without replacement."""
+    q_norm: Literal["mean_abs", "none"] = "mean_abs"
+    """Scale the SAC actor term by 1/mean|Q| (TD3+BC) so xi4 * L_CL keeps its share at |Q| ~ 5e4."""
+
+
+@dataclass
+class AWACConfig(CommonConfig):
+    """Advantage-weighted actor-critic (CORL-style exp weights) on the shared squashed-Gaussian actor."""
+
+    buffer_size: int = 300_000
+    """Replay capacity."""
+    tau: float = 0.005
+    """Polyak coefficient of the target critics."""
+    learning_starts: int = 1_000
+    """Env steps collected before online updates start."""
+    updates_per_step: int = 1
+    """Gradient updates per env step."""
+    offline_updates: int = 3_000
+    """Actor+critic updates on the demonstrations alone before going online."""
+    awac_lambda: float = 1.0
+    """Temperature of the advantage weights exp(A / lambda)."""
+    exp_adv_max: float = 100.0
+    """Clamp of the advantage weights."""
+    normalize_adv: bool = True
+    """Divide advantages by mean|Q| before weighting, so lambda is scale-free under the +1000 reward."""
+    demo_ratio: float = 0.25
+    """Fraction of every online batch drawn from the demonstration buffer."""
+    log_std_min: float = -6.0
+    """Lower clamp of the actor's log standard deviation."""
+    log_std_max: float = 0.0
+    """Upper clamp of the actor's log standard deviation."""
+
+
+@dataclass
+class PPOConfig(CommonConfig):
+    """Clipped PPO with GAE on a Gaussian policy (mean clipped to the action box)."""
+
+    lr: float = 3e-4
+    """Adam learning rate of policy and value networks."""
+    batch_size: int = 128
+    """Minibatch size of each PPO gradient step."""
+    n_steps: int = 2_048
+    """Env steps per rollout."""
+    n_epochs: int = 10
+    """Passes over each rollout."""
+    gae_lambda: float = 0.95
+    """GAE lambda."""
+    clip_range: float = 0.2
+    """PPO ratio clip."""
+    ent_coef: float = 0.0
+    """Entropy bonus weight."""
+    vf_coef: float = 0.5
+    """Value loss weight."""
+    max_grad_norm: float = 0.5
+    """Gradient norm clip."""
+    target_kl: float | None = None
+    """Stop an update's epochs early when approx-KL exceeds 1.5 x this (None = never)."""
+    log_std_init: float = -0.5
+    """Initial state-independent log standard deviation."""
+
+
+CONFIG_CLASSES: dict[str, type[CommonConfig]] = {
+    "bc": BCConfig,
+    "sac": SACConfig,
+    "bc-sac": BCSACConfig,
+    "cl-sac": CLSACConfig,
+    "awac": AWACConfig,
+    "ppo": PPOConfig,
+}
+
+_PAPER = {"gamma": 0.98, "lr": 7.3e-4, "batch_size": 512, "hidden_sizes": (256, 256), "buffer_size": 300_000,
+          "tau": 0.005, "alpha": 1.0, "total_env_steps": 300_000, "eval_every": 10_000, "eval_episodes": 50,
+          "checkpoint_every": 20_000, "cl_batch_size": 512, "bc_updates": 10_000, "critic_warmup_updates": 5_000,
+          "offline_updates": 10_000}
+_FAST = {"batch_size": 256, "total_env_steps": 30_000, "eval_every": 5_000, "eval_episodes": 20}
+PRESET_VALUES: dict[str, dict[str, Any]] = {"paper": _PAPER, "fast": _FAST}
+
+_POSITIVE = {"batch_size", "hidden_sizes", "eval_episodes", "buffer_size", "n_steps", "n_epochs", "cl_dim",
+             "cl_batch_size", "cl_hidden_sizes", "updates_per_step", "keep_checkpoints", "lr", "bc_lr",
+             "cl_temperature", "awac_lambda", "log_interval_s"}
+_UNIT_INTERVAL = {"gamma", "tau", "demo_ratio", "gae_lambda", "convergence_threshold", "clip_range"}
+
+
+def _type_ok(value: Any, annotation: Any) -> bool:
+    origin = typing.get_origin(annotation)
+    if origin is Literal:
+        return value in typing.get_args(annotation)
+    if origin in (types.UnionType, typing.Union):
+        return any(_type_ok(value, arg) for arg in typing.get_args(annotation))
+    if origin is tuple:
+        (item, _) = typing.get_args(annotation)
+        return isinstance(value, list | tuple) and all(_type_ok(v, item) for v in value)
+    if annotation is type(None):
+        return value is None
+    if annotation is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if annotation is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    return isinstance(value, annotation)
+
+
+def _check_value(name: str, value: Any) -> str | None:
+    if value is None or isinstance(value, bool | str):
+        return None
+    values = value if isinstance(value, list | tuple) else [value]
+    if name in _POSITIVE and any(v <= 0 for v in values):
+        return f"{name} must be > 0, got {value!r}"
+    if name in _UNIT_INTERVAL and not all(0.0 <= v <= 1.0 for v in values):
+        return f"{name} must be in [0, 1], got {value!r}"
+    if any(v < 0 for v in values) and not name.startswith(("log_std", "init_log_std", "target_entropy")):
+        return f"{name} must be >= 0, got {value!r}"
+    return None
+
+
+def resolve_config(algo: str, preset: str = "fast", overrides: dict | None = None) -> dict:
+    """Return the full JSON-able config of ``algo`` under ``preset`` with ``overrides`` applied.
+
+    Raises:
+        ValueError: unknown algorithm, preset or field, or a value of the wrong type or range; the
+            message lists the valid names.
+    """
+    if algo not in CONFIG_CLASSES:
+        raise ValueError(f"Unknown algorithm {algo!r}. Available: {', '.join(ALGORITHMS)}")
+    if preset not in PRESETS:
+        raise ValueError(f"Unknown preset {preset!r}. Available: {', '.join(PRESETS)}")
+    cls = CONFIG_CLASSES[algo]
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    values: dict[str, Any] = {f.name: getattr(cls(), f.name) for f in dataclasses.fields(cls)}
+    values.update({k: v for k, v in PRESET_VALUES[preset].items() if k in values})
+    overrides = dict(overrides or {})
+    overrides.pop("algorithm", None)
+    overrides.pop("preset", None)
+    unknown = sorted(set(overrides) - set(names))
+    if unknown:
+        raise ValueError(f"Unknown config field(s) {', '.join(map(repr, unknown))} for algorithm {algo!r}. "
+                         f"Valid fields: {', '.join(names)}")
+    for name, value in overrides.items():
+        if not _type_ok(value, hints[name]):
+            raise ValueError(f"Config field {name!r} expects {_type_name(hints[name])}, got {value!r}")
+        values[name] = value
+    for name, value in values.items():
+        problem = _check_value(name, value)
+        if problem:
+            raise ValueError(f"Invalid config: {problem}")
+    out = {name: list(v) if isinstance(v, tuple) else v for name, v in values.items()}
+    for name in names:
+        if hints[name] is float and isinstance(out[name], int):
+            out[name] = float(out[name])
+    return {"algorithm": algo, "preset": preset, **out}
+
+
+def _type_name(annotation: Any) -> str:
+    origin = typing.get_origin(annotation)
+    if origin is Literal:
+        return "one of " + ", ".join(map(repr, typing.get_args(annotation)))
+    if origin in (types.UnionType, typing.Union):
+        return " or ".join(_type_name(a) for a in typing.get_args(annotation))
+    if origin is tuple:
+        return f"a list of {_type_name(typing.get_args(annotation)[0])}"
+    return "null" if annotation is type(None) else annotation.__name__
+
+
+def config_object(config: dict) -> CommonConfig:
+    """Build the dataclass for an already resolved config dict."""
+    cls = CONFIG_CLASSES[config["algorithm"]]
+    kwargs = {f.name: config[f.name] for f in dataclasses.fields(cls)}
+    for f in dataclasses.fields(cls):
+        if isinstance(kwargs[f.name], list):
+            kwargs[f.name] = tuple(kwargs[f.name])
+    return cls(**kwargs)
+
+
+__all__ = ["ALGORITHMS", "PRESETS", "CONFIG_CLASSES", "resolve_config", "config_object"]

@@ -1,0 +1,94 @@
+"""Soft actor-critic (eqs. 8-10 without the contrastive term); BC+SAC is this agent with a BC-initialised actor.
+
+One update reads in paper order: soft target under no_grad (eq. 9), twin-critic Bellman loss (eq. 8),
+actor loss (eq. 10), temperature, Polyak averaging of the target critics. Speed choices (see
+benchmarks/learner_speed.py): both critics run as one batched matmul per layer, the actor loss reaches
+the critics' inputs but not their weights (no wasted weight gradients), fused Adam, one foreach lerp for
+Polyak, and metrics stay tensors until the runner logs them (no per-update host sync).
+"""
+
+import copy
+import math
+
+import torch
+
+from worker.learn.buffers import Batch
+from worker.learn.config import SACConfig
+from worker.learn.nets import SquashedGaussianActor, TwinCritic, adam, polyak
+
+
+class SAC:
+    """Twin-critic SAC with auto-tuned (or fixed) temperature."""
+
+    needs_expert_batch = False
+
+    def __init__(self, cfg: SACConfig, obs_dim: int, act_dim: int, device: torch.device):
+        self.cfg, self.device = cfg, device
+        self.actor = SquashedGaussianActor(obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_min,
+                                           cfg.log_std_max).to(device)
+        self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden_sizes).to(device)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.log_alpha = torch.tensor(math.log(cfg.alpha), device=device, requires_grad=cfg.autotune)
+        self.target_entropy = -float(act_dim) if cfg.target_entropy is None else cfg.target_entropy
+        self.actor_opt = adam(self.actor.parameters(), cfg.lr)
+        self.critic_opt = adam(self.critic.parameters(), cfg.lr)
+        self.alpha_opt = adam([self.log_alpha], cfg.lr) if cfg.autotune else None
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+        return self.actor.deterministic(obs) if deterministic else self.actor.sample(obs)[0]
+
+    def update(self, batch: Batch, expert: Batch | None = None, update_actor: bool = True) -> dict[str, torch.Tensor]:
+        """One gradient step of critics (and, unless warming up the critics, actor and alpha)."""
+        alpha = self.log_alpha.detach().exp()
+        with torch.no_grad():  # eq. (9): soft target from the target critics and a fresh next action
+            next_action, next_log_prob, _ = self.actor.sample(batch.next_obs)
+            next_q = self.critic_target(batch.next_obs, next_action).min(0).values - alpha * next_log_prob
+            target = batch.rewards + self.cfg.gamma * (1.0 - batch.dones) * next_q
+        q = self.critic(batch.obs, batch.actions)
+        qf_loss = 0.5 * (q - target).pow(2).mean(1).sum()  # eq. (8), summed over both critics
+        self.critic_opt.zero_grad()
+        qf_loss.backward()
+        self.critic_opt.step()
+        metrics = {"losses/qf_loss": qf_loss.detach(), "values/q_mean": q.detach().mean(), "losses/alpha": alpha}
+        if update_actor:
+            metrics.update(self._update_actor(batch.obs, alpha, expert))
+        polyak(self.critic_target, self.critic, self.cfg.tau)
+        return metrics
+
+    def _update_actor(self, obs: torch.Tensor, alpha: torch.Tensor, expert: Batch | None) -> dict[str, torch.Tensor]:
+        action, log_prob, _ = self.actor.sample(obs)  # reparameterisation trick
+        q_pi = self.critic(obs, action, detach_params=True).min(0).values
+        sac_term = (alpha * log_prob - q_pi).mean()
+        loss, metrics = self.actor_objective(sac_term, q_pi, expert)
+        self.actor_opt.zero_grad()
+        loss.backward()
+        self.actor_opt.step()
+        metrics["losses/actor_loss"] = loss.detach()
+        if self.alpha_opt is not None:
+            alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
+            self.alpha_opt.zero_grad()
+            alpha_loss.backward()
+            self.alpha_opt.step()
+            metrics["losses/alpha_loss"] = alpha_loss.detach()
+        return metrics
+
+    def actor_objective(self, sac_term: torch.Tensor, q_pi: torch.Tensor,
+                        expert: Batch | None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The loss the actor minimises; CL-SAC adds its contrastive term here."""
+        return sac_term, {}
+
+    def state_dict(self) -> dict:
+        out = {name: getattr(self, name).state_dict() for name in self._stateful()}
+        out["log_alpha"] = self.log_alpha.detach().clone()
+        return out
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in self._stateful():
+            getattr(self, name).load_state_dict(state[name])
+        with torch.no_grad():
+            self.log_alpha.copy_(state["log_alpha"])
+
+    def _stateful(self) -> list[str]:
+        names = ["actor", "critic", "critic_target", "actor_opt", "critic_opt"]
+        return names + (["alpha_opt"] if self.alpha_opt is not None else [])
