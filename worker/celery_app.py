@@ -71,4 +71,17 @@ def _ensure_sqlite_dir(url: str) -> None:
         Path(database).parent.mkdir(parents=True, exist_ok=True)
 
 
+_producer_apps: dict[tuple[str, str], Celery] = {}
+
+
+def producer_app() -> Celery:
+    """An app for sending tasks with the *current* settings (they may change within one process)."""
+    settings = get_settings()
+    key = (settings.broker_url, settings.result_backend)
+    if key not in _producer_apps:
+        _producer_apps[key] = app if (app.conf.broker_url, str(app.conf.result_backend)) == key \
+            else create_celery_app(settings)
+    return _producer_apps[key]
+
+
 app = create_celery_app()

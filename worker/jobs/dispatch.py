@@ -9,7 +9,7 @@ TASK_FOR_KIND = {"train": "dexlab.train", "probe": "dexlab.train", "evaluate": "
 
 def send_run(run: Run) -> str:
     """Enqueue the task that executes `run` (after its row is committed); returns the message id."""
-    from worker.celery_app import app
+    from worker.celery_app import producer_app
 
-    result = app.send_task(TASK_FOR_KIND.get(run.kind, "dexlab.train"), args=[run.id])
+    result = producer_app().send_task(TASK_FOR_KIND.get(run.kind, "dexlab.train"), args=[run.id])
     return result.id

@@ -74,7 +74,7 @@ class ReplayBuffer:
 
     def state_tensors(self) -> dict[str, torch.Tensor]:
         """The filled part of the buffer (for checkpoints), plus its ring position."""
-        out = {name: getattr(self, name)[: self.size].cpu() for name in self.FIELDS}
+        out = {name: getattr(self, name)[: self.size].cpu().clone() for name in self.FIELDS}
         out["ptr"] = torch.tensor([self.ptr, self.size], dtype=torch.int64)
         return out
 

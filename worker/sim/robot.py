@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pybullet_utils.bullet_client import BulletClient
 
-from worker.sim.assets.build_assets import ROBOT_URDF
+from worker.sim.assets import ROBOT_URDF
 
 ARM_JOINTS = ("joint1", "joint2", "joint3", "joint4", "joint5", "joint6")
 # Hand actuators in the order of ``Robot.hand_state`` (Inspire: thumb yaw, thumb pitch, index .. little).
@@ -61,8 +61,8 @@ class Robot:
             client.setJointMotorControl2(self.body, f, client.VELOCITY_CONTROL, force=0.0)
             c = client.createConstraint(self.body, d, self.body, f, client.JOINT_GEAR, [0, 0, 1], [0, 0, 0],
                                         [0, 0, 0])
-            # gearRatio -r makes the follower turn +r times the driver; erp removes velocity-level drift.
-            client.changeConstraint(c, gearRatio=-ratio, maxForce=50.0, erp=0.8)
+            # Bullet enforces q_driver + gearRatio * q_follower = 0; erp removes velocity-level drift.
+            client.changeConstraint(c, gearRatio=-1.0 / ratio, maxForce=50.0, erp=0.8)
         for j, (lo, hi) in ((j, (self.lower[j], self.upper[j])) for j in self.movable):
             client.changeDynamics(self.body, j, jointLowerLimit=lo, jointUpperLimit=hi)
         for j in self.hand_links:

@@ -9,13 +9,9 @@ Hand frame convention (the palm link, ``PALM_LINK``): origin at the palm centre 
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-ASSET_DIR = Path(__file__).resolve().parent
-ROBOT_URDF = ASSET_DIR / "dexarm.urdf"
-BALL_MESH = ASSET_DIR / "ball.obj"
+from worker.sim.assets import BALL_MESH, ROBOT_URDF
 
 # Hand geometry (metres): palm half-length along x and finger layout along y.
 PALM_HALF = 0.045
@@ -100,7 +96,7 @@ def robot_urdf() -> str:
     m = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
     wrist = 0.03 + 0.055  # flange face to palm centre along x_P
     parts.append(_joint("palm_joint", "fixed", "link6", "palm", f"0.0 0 {wrist}", rpy=_rpy(m)))
-    palm_body = (_shape(f'<box size="{2 * PALM_HALF} 0.09 0.025"/>', "0 0 -0.0125", color="skin")
+    palm_body = (_shape(f'<box size="{2 * PALM_HALF} 0.08 0.025"/>', "0 0 -0.0125", color="skin")
                  + _shape('<box size="0.045 0.05 0.025"/>', "-0.0675 0 -0.0125", color="skin"))
     parts.append(_link("palm", palm_body, 0.35, (0.09, 0.09, 0.025), "-0.01 0 -0.0125"))
     for finger, y in FINGERS.items():
@@ -133,7 +129,7 @@ def robot_urdf() -> str:
 
 
 def ball_mesh(subdivisions: int = 1) -> str:
-    """Unit icosphere as Wavefront OBJ (the soft ball is loaded from it with a scale)."""
+    """Unit ball as a legacy-VTK tetrahedral mesh: an icosphere surface with every face joined to the centre."""
     t = (1 + 5 ** 0.5) / 2
     verts = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t), (0, -1, -t), (0, 1, -t),
              (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
@@ -157,8 +153,14 @@ def ball_mesh(subdivisions: int = 1) -> str:
             ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
             new += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
         faces = new
-    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in verts]
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
+    centre = len(verts)
+    lines = ["# vtk DataFile Version 2.0", "dexlab soft ball", "ASCII", "DATASET UNSTRUCTURED_GRID",
+             f"POINTS {centre + 1} double"]
+    lines += [f"{x:.6f} {y:.6f} {z:.6f}" for x, y, z in verts] + ["0.0 0.0 0.0"]
+    lines.append(f"CELLS {len(faces)} {5 * len(faces)}")
+    lines += [f"4 {centre} {a} {b} {c}" for a, b, c in faces]
+    lines.append(f"CELL_TYPES {len(faces)}")
+    lines += ["10"] * len(faces)
     return "\n".join(lines) + "\n"
 
 

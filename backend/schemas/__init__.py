@@ -1,0 +1,1 @@
+"""Pydantic request and response schemas of the REST API, one module per resource."""

@@ -1,0 +1,1 @@
+"""Services behind the REST API: metric downsampling, policy artifacts, robot client, deployments."""

@@ -1,0 +1,72 @@
+"""Metric histories with server-side min/max-bucket downsampling, done in SQL.
+
+A series of N raw points is cut into `max_points` equal step ranges; each bucket answers its first step
+and wall time, its mean, and its exact min and max, so spikes survive downsampling (MLflow's sampling
+hides them). The GROUP BY runs inside the database over the (run_id, key, step) index, so a
+1,000,000-point series answers with a few thousand numbers instead of a million rows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from backend.db.models import Metric
+from backend.schemas.metrics import MetricKey, MetricSeries
+
+
+def metric_keys(session: Session, run_id: int) -> list[MetricKey]:
+    """Every key of a run with count, step range, min, max and last value, sorted by key."""
+    rows = session.execute(
+        select(Metric.key, func.count(), func.min(Metric.step), func.max(Metric.step),
+               func.min(Metric.value), func.max(Metric.value))
+        .where(Metric.run_id == run_id).group_by(Metric.key).order_by(Metric.key)
+    ).all()
+    out = []
+    for key, count, first, last_step, vmin, vmax in rows:
+        last = session.scalar(select(Metric.value).where(Metric.run_id == run_id, Metric.key == key,
+                                                         Metric.step == last_step))
+        out.append(MetricKey(key=key, count=count, first_step=first, last_step=last_step, min=vmin, max=vmax,
+                             last=last))
+    return out
+
+
+def metric_series(session: Session, run_id: int, key: str, *, max_points: int,
+                  step_min: int | None = None, step_max: int | None = None) -> MetricSeries:
+    """One key of one run, raw when it has at most `max_points` points, else min/max-bucketed."""
+    where = [Metric.run_id == run_id, Metric.key == key]
+    if step_min is not None:
+        where.append(Metric.step >= step_min)
+    if step_max is not None:
+        where.append(Metric.step <= step_max)
+    total, lo, hi = session.execute(select(func.count(), func.min(Metric.step), func.max(Metric.step))
+                                    .where(*where)).one()
+    if total <= max_points:
+        rows = session.execute(select(Metric.step, Metric.wall_time, Metric.value).where(*where)
+                               .order_by(Metric.step)).all()
+        values = [r[2] for r in rows]
+        return MetricSeries(key=key, total=total, downsampled=False, step=[r[0] for r in rows],
+                            wall_time=[r[1] for r in rows], value=values, min=values, max=values)
+    bucket = ((Metric.step - lo) * max_points // (hi - lo + 1)).label("bucket")
+    rows = session.execute(
+        select(func.min(Metric.step), func.min(Metric.wall_time), func.avg(Metric.value),
+               func.min(Metric.value), func.max(Metric.value))
+        .where(*where).group_by(bucket).order_by(bucket)
+    ).all()
+    return MetricSeries(key=key, total=total, downsampled=True, step=[r[0] for r in rows],
+                        wall_time=[r[1] for r in rows], value=[float(r[2]) for r in rows],
+                        min=[r[3] for r in rows], max=[r[4] for r in rows])
+
+
+def iter_metrics_csv(session: Session, run_id: int, keys: list[str] | None, batch: int = 20_000
+                     ) -> Iterator[str]:
+    """Raw points as CSV lines (`key,step,wall_time,value`), streamed in key then step order."""
+    yield "key,step,wall_time,value\n"
+    query = select(Metric.key, Metric.step, Metric.wall_time, Metric.value).where(Metric.run_id == run_id)
+    if keys:
+        query = query.where(Metric.key.in_(keys))
+    result = session.execute(query.order_by(Metric.key, Metric.step).execution_options(yield_per=batch))
+    for rows in result.partitions(batch):
+        yield "".join(f"{k},{s},{w!r},{v!r}\n" for k, s, w, v in rows)

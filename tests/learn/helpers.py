@@ -1,0 +1,55 @@
+import pathlib
+
+from fake_env import FakeGraspEnv, expert_episodes
+
+from worker.learn.demos import Demonstrations
+from worker.learn.runner import run_training
+
+TINY = {"hidden_sizes": [32, 32], "batch_size": 32, "eval_episodes": 2, "log_every": 50, "torch_threads": 1}
+PER_ALGO = {
+    "bc": {"bc_updates": 200, "eval_every": 100, "checkpoint_every": 100},
+    "sac": {"learning_starts": 50},
+    "bc-sac": {"bc_updates": 50, "critic_warmup_updates": 20, "learning_starts": 50},
+    "cl-sac": {"bc_updates": 50, "critic_warmup_updates": 20, "learning_starts": 50, "cl_batch_size": 32,
+               "cl_hidden_sizes": [32, 32], "cl_dim": 16},
+    "awac": {"offline_updates": 50, "learning_starts": 50},
+    "ppo": {"n_steps": 64, "n_epochs": 2},
+}
+
+
+class RecordingHooks:
+    def __init__(self, stop_after_checkpoint: int | None = None, stop=lambda: False):
+        self.logs: list[tuple[int, dict]] = []
+        self.checkpoints: list[int] = []
+        self.progress_calls: list[tuple[int, int]] = []
+        self.stop_after_checkpoint, self.stop = stop_after_checkpoint, stop
+        self.stopped = False
+
+    def log_metrics(self, step, metrics):
+        self.logs.append((step, dict(metrics)))
+
+    def progress(self, done_steps, total_steps):
+        self.progress_calls.append((done_steps, total_steps))
+
+    def should_stop(self):
+        return self.stopped or self.stop()
+
+    def on_checkpoint(self, step, path):
+        self.checkpoints.append(step)
+        if self.stop_after_checkpoint is not None and step >= self.stop_after_checkpoint:
+            self.stopped = True
+
+
+def demos() -> Demonstrations:
+    return Demonstrations.from_episode_arrays(expert_episodes(3))
+
+
+def train(algo: str, tmp: pathlib.Path, hooks=None, **overrides):
+    config = {**TINY, "total_env_steps": 300, "eval_every": 150, "checkpoint_every": 100, **PER_ALGO[algo],
+              **overrides}
+    if algo == "bc":
+        config["total_env_steps"] = 0
+    hooks = hooks or RecordingHooks()
+    result = run_training(algo=algo, task="fake", config=config, seed=3, demos=demos(), hooks=hooks,
+                          checkpoint_dir=tmp, device="cpu", env_factory=lambda seed: FakeGraspEnv())
+    return result, hooks

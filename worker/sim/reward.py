@@ -1,0 +1,80 @@
+"""Eqs. 4-7 of the paper: distance, smoothness, event-driven and hand-pose terms (Table I defaults)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from worker.sim.events import Events
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of eq. 4 and constants of eqs. 5-6 (the paper's Table I)."""
+
+    xi1: float = 1000.0
+    """Weight of the smoothness term r_smooth."""
+    xi2: float = 1.0
+    """Weight of the event-driven term r_succ."""
+    xi3: float = 1.0
+    """Weight of the hand-pose term r_pose."""
+    z1: float = 1000.0
+    """Success bonus."""
+    z2: float = 100.0
+    """Collision penalty."""
+    z3: float = 60.0
+    """Penalty for hand-object contact without completing the task."""
+    z4: float = 7.0
+    """Pose slope when cos(psi) <= lambda_th."""
+    z5: float = 80.0
+    """Pose slope when cos(psi) > lambda_th."""
+    lambda_th: float = 0.75
+    """Geometric-reasoning threshold on cos(psi)."""
+
+    @classmethod
+    def from_options(cls, options: dict[str, float] | RewardConfig | None) -> RewardConfig:
+        if options is None or isinstance(options, RewardConfig):
+            return options or cls()
+        valid = {f.name for f in fields(cls)}
+        unknown = set(options) - valid
+        if unknown:
+            raise ValueError(f"Unknown reward parameter(s) {sorted(unknown)}. Available: {sorted(valid)}")
+        return cls(**options)
+
+
+def cos_psi(n_hand: np.ndarray, hand_centre: np.ndarray, object_centre: np.ndarray) -> float:
+    """Eq. 7: alignment of the palm normal with the direction from the hand to the object."""
+    d = object_centre - hand_centre
+    denom = np.linalg.norm(n_hand) * np.linalg.norm(d)
+    return float(np.dot(n_hand, d) / denom) if denom > 1e-9 else 1.0
+
+
+def event_reward(events: Events, cfg: RewardConfig) -> float:
+    """Eq. 5, one value per step with priority success > collision > contact."""
+    if events.success:
+        return cfg.z1
+    if events.collision:
+        return -cfg.z2
+    if events.contact:
+        return -cfg.z3
+    return 0.0
+
+
+def pose_reward(cos: float, cfg: RewardConfig) -> float:
+    """Eq. 6."""
+    slope = cfg.z4 if cos <= cfg.lambda_th else cfg.z5
+    return slope * (cos - cfg.lambda_th)
+
+
+def reward_terms(dist_sq: float, prev_dist_sq: float, events: Events, cos: float,
+                 cfg: RewardConfig) -> dict[str, float]:
+    """Eq. 4 split into its weighted terms; ``reward/total`` is their sum."""
+    terms = {
+        "reward/dist": -dist_sq,
+        "reward/smooth": cfg.xi1 * (prev_dist_sq - dist_sq),
+        "reward/succ": cfg.xi2 * event_reward(events, cfg),
+        "reward/pose": cfg.xi3 * pose_reward(cos, cfg),
+    }
+    terms["reward/total"] = sum(terms.values())
+    return terms
