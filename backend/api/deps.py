@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import Annotated
 
-from fastapi import Depends, Request
+from fastapi import Depends, Query, Request
 from sqlalchemy.orm import Session
 
 from backend.api.errors import ApiError
@@ -53,3 +53,14 @@ def require_scope(scope: Scope) -> Callable[..., ApiToken]:
 ReadToken = Annotated[ApiToken, Depends(require_scope(Scope.read))]
 WriteToken = Annotated[ApiToken, Depends(require_scope(Scope.write))]
 AdminToken = Annotated[ApiToken, Depends(require_scope(Scope.admin))]
+
+
+class Page:
+    """`?limit=&offset=` of a list route."""
+
+    def __init__(self, limit: Annotated[int, Query(ge=1, le=500)] = 50,
+                 offset: Annotated[int, Query(ge=0, le=10_000_000)] = 0) -> None:
+        self.limit, self.offset = limit, offset
+
+
+PageDep = Annotated[Page, Depends()]

@@ -2,7 +2,14 @@
 
 from fastapi import APIRouter
 
-from backend.api.routes import health
+from backend.api.routes import datasets, episodes, evaluations, health, metrics, policies, robots, runs
 
 api_router = APIRouter()
 api_router.include_router(health.router)
+api_router.include_router(datasets.router)
+api_router.include_router(episodes.router)
+api_router.include_router(runs.router)
+api_router.include_router(metrics.router)
+api_router.include_router(evaluations.router)
+api_router.include_router(policies.router)
+api_router.include_router(robots.router)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from datetime import datetime
 
-from backend.schemas.common import ORMModel
+from pydantic import BaseModel
 
 
-class DatasetPublic(ORMModel):
+class DatasetPublic(BaseModel):
     """A dataset with episode counts by label."""
 
     id: int
@@ -20,7 +20,7 @@ class DatasetPublic(ORMModel):
     labels: dict[str, int] = {}
 
 
-class DatasetsPublic(ORMModel):
+class DatasetsPublic(BaseModel):
     """A page of datasets."""
 
     data: list[DatasetPublic]

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from backend.schemas.common import ORMModel
 
@@ -23,20 +23,18 @@ class RunCreate(BaseModel):
     task: Task
     dataset: str | None = Field(default=None, max_length=128, description="Dataset name (demonstrations).")
     seed: int = Field(default=0, ge=0, le=2**31 - 1)
-    seeds: list[int] | None = Field(default=None, min_length=1, max_length=32)
+    seeds: list[Annotated[int, Field(ge=0, le=2**31 - 1)]] | None = Field(default=None, min_length=1, max_length=32)
     preset: str = Field(default="fast", max_length=32)
     budget_steps: int | None = Field(default=None, ge=1, le=100_000_000)
     overrides: dict[str, Any] = Field(default_factory=dict)
     name: str = Field(default="", max_length=100)
 
-    @model_validator(mode="after")
-    def _seeds_in_range(self) -> RunCreate:
-        if self.seeds is not None:
-            if any(not 0 <= s <= 2**31 - 1 for s in self.seeds):
-                raise ValueError("seeds must be between 0 and 2147483647")
-            if len(set(self.seeds)) != len(self.seeds):
-                raise ValueError("seeds must be distinct")
-        return self
+    @field_validator("seeds")
+    @classmethod
+    def _distinct(cls, seeds: list[int] | None) -> list[int] | None:
+        if seeds is not None and len(set(seeds)) != len(seeds):
+            raise ValueError("seeds must be distinct")
+        return seeds
 
     def seed_list(self) -> list[int]:
         """The seeds to start, one run each."""

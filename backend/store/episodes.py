@@ -7,7 +7,7 @@ from datetime import datetime
 from typing import Any
 
 import numpy as np
-from sqlalchemy import select
+from sqlalchemy import insert, select
 from sqlalchemy.orm import Session
 
 from backend.db.base import utcnow
@@ -60,11 +60,15 @@ def save_episode(
         started_at=started_at or utcnow(),
         ended_at=utcnow(),
     )
-    for name, array in arrays.items():
-        dtype, shape, data = encode(array)
-        episode.arrays.append(EpisodeArray(name=name, dtype=dtype, shape=shape, data=data))
     session.add(episode)
     session.flush()
+    rows = []
+    for name, array in arrays.items():
+        dtype, shape, data = encode(array)
+        rows.append({"episode_id": episode.id, "name": name, "dtype": dtype, "shape": shape, "data": data})
+    if rows:
+        # Core executemany: one round trip for all arrays instead of one ORM object each.
+        session.execute(insert(EpisodeArray), rows)
     return episode
 
 

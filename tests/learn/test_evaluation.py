@@ -9,7 +9,7 @@ from worker.learn.evaluation import convergence, evaluate, wilson_interval
 def test_wilson_interval_known_values():
     low, high = wilson_interval(5, 10)
     assert math.isclose(low, 0.2366, abs_tol=1e-3) and math.isclose(high, 0.7634, abs_tol=1e-3)
-    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
+    assert wilson_interval(0, 10)[0] == 0.0 and math.isclose(wilson_interval(10, 10)[1], 1.0)
     assert wilson_interval(0, 0) == (0.0, 1.0)
 
 

@@ -43,12 +43,13 @@ def test_resume_continues_at_checkpoint_step_without_duplicate_metric_steps(algo
     stop_at = 100 if algo == "bc" else 200
     first, hooks1 = train(algo, tmp_path, hooks=RecordingHooks(stop_after_checkpoint=stop_at))
     assert first.status == "cancelled" and first.step == stop_at
+    assert hooks1.checkpoints[-1] == first.step  # cancelling writes a final checkpoint
     second, hooks2 = train(algo, tmp_path)
     assert second.status == "succeeded" and second.step == (200 if algo == "bc" else 300)
     steps1, steps2 = [s for s, _ in hooks1.logs], [s for s, _ in hooks2.logs]
-    assert max(steps1) <= stop_at < min(steps2)
+    assert max(steps1) <= first.step < min(steps2)
     assert len(steps1 + steps2) == len(set(steps1 + steps2))
-    assert hooks2.progress_calls[0][0] == stop_at
+    assert hooks2.progress_calls[0][0] == first.step
     # the evaluation history carries over the checkpoint
     assert [e["step"] for e in second.evaluations][0] == (100 if algo == "bc" else 150)
 
@@ -56,13 +57,13 @@ def test_resume_continues_at_checkpoint_step_without_duplicate_metric_steps(algo
 def test_resume_restores_networks_optimisers_and_buffer(tmp_path):
     from worker.learn import checkpoint
 
-    train("sac", tmp_path, hooks=RecordingHooks(stop_after_checkpoint=200))
+    result, _ = train("sac", tmp_path, hooks=RecordingHooks(stop_after_checkpoint=200))
     step, state = checkpoint.load_latest(tmp_path)
-    assert step == 200
+    assert step == result.step
     replay = state["trainer"]["replay"]
-    assert replay["obs"].shape == (200, 20) and replay["ptr"].tolist() == [200, 200]
+    assert replay["obs"].shape == (step, 20) and replay["ptr"].tolist() == [step, step]
     assert isinstance(next(iter(state["trainer"]["agent"]["critic_opt"]["state"])), int)
-    assert state["trainer"]["updates"] == 151  # updates start at learning_starts = 50
+    assert state["trainer"]["updates"] == step - 49  # updates start at learning_starts = 50
     assert not any(p.name.startswith(".tmp") for p in tmp_path.iterdir())
 
 

@@ -4,7 +4,8 @@ Steps are environment steps (BC: gradient updates). Metrics are flushed at most 
 steps given to ``hooks.log_metrics`` strictly increase within a run; a resumed run starts after its
 checkpoint's step and never re-logs earlier steps. Cancellation is polled every 0.2 s (and inside BC
 pretraining, PPO updates and evaluations), so a run stops within a second or two of ``should_stop``.
-On cancel the run writes a final checkpoint, so resuming continues exactly where it stopped.
+On cancel the run writes a final checkpoint, so resuming continues exactly where it stopped; hooks
+are asked right after every checkpoint, so a stop requested there takes effect at that step.
 """
 
 import pathlib
@@ -54,10 +55,14 @@ class _Stopper:
         self.hooks, self.interval, self.next_poll, self.stopped = hooks, interval, 0.0, False
 
     def __call__(self) -> bool:
-        now = time.monotonic()
-        if not self.stopped and now >= self.next_poll:
-            self.stopped = bool(self.hooks.should_stop())
-            self.next_poll = now + self.interval
+        if not self.stopped and time.monotonic() >= self.next_poll:
+            self.poll()
+        return self.stopped
+
+    def poll(self) -> bool:
+        """Ask the hooks now, regardless of the interval."""
+        self.stopped = self.stopped or bool(self.hooks.should_stop())
+        self.next_poll = time.monotonic() + self.interval
         return self.stopped
 
 
@@ -135,6 +140,7 @@ class _Session:
         self.norm, self.stop, self.rng = norm, stop, rng
         self.step, self.evals, self.wall_offset, self.last_logged = 0, [], 0.0, -1
         self.last_eval: dict | None = None
+        self.last_checkpoint = 0
 
     def run(self) -> TrainingResult:
         cfg, trainer = self.cfg, self.trainer
@@ -153,15 +159,16 @@ class _Session:
             if (evaluated or self.step - self.step_flush >= cfg.log_every
                     or now - self.t_flush >= cfg.log_interval_s):
                 self._flush(extra, total)
-            if cfg.checkpoint_every and self.step % cfg.checkpoint_every == 0 and not self.stop():
+            if cfg.checkpoint_every and self.step % cfg.checkpoint_every == 0:
                 self._checkpoint()
+                self.stop.poll()
         cancelled = self.stop() and self.step < total
         if not cancelled and (self.last_eval is None or self.evals[-1]["step"] != self.step):
             extra = self._evaluate()
             self._flush(extra, total)
         elif self.last_logged < self.step:
             self._flush({}, total)
-        if cancelled and self.step > 0:
+        if cancelled and self.step > self.last_checkpoint:
             self._checkpoint()
         return self._result("cancelled" if cancelled else "succeeded")
 
@@ -206,6 +213,7 @@ class _Session:
         if torch.cuda.is_available():
             state["cuda_rng"] = torch.cuda.get_rng_state_all()
         path = checkpoint.save(self.dir, self.step, state, keep=self.cfg.keep_checkpoints)
+        self.last_checkpoint = self.step
         self.hooks.on_checkpoint(self.step, path)
 
     def _resume(self) -> bool:
@@ -217,7 +225,7 @@ class _Session:
             raise ValueError(f"Checkpoint in {self.dir} is for {state['algorithm']!r}, not {self.algo!r}")
         self.trainer.load_state_dict(state["trainer"])
         self.step, self.evals, self.last_eval = step, list(state["evals"]), state["last_eval"]
-        self.wall_offset, self.last_logged = float(state["wall_s"]), step
+        self.wall_offset, self.last_logged, self.last_checkpoint = float(state["wall_s"]), step, step
         torch.set_rng_state(state["torch_rng"])
         self.rng.bit_generator.state = state["numpy_rng"]
         if "cuda_rng" in state and torch.cuda.is_available():

@@ -26,7 +26,7 @@ MAX_JOINT_STEP = 0.06
 """rad: an arm action component of +/-1 moves that joint's target this far per step (1.44 rad/s)."""
 LIFT_HEIGHT = 0.06
 """m the object must rise above its resting height for success."""
-HOME_ARM_Q = np.array([-0.573, 0.425, 2.498, -0.584, -1.387, -1.451])
+HOME_ARM_Q = np.array([-0.717, 0.452, 2.42, -0.735, -1.369, -1.391])
 """Arm joint angles at every reset: palm at (0.30, -0.10, 0.20) m, fingers forward, palm facing left."""
 STATE_DIM, ACTION_DIM = 20, 8
 

@@ -8,7 +8,7 @@ from pybullet_utils.bullet_client import BulletClient
 
 from worker.sim.robot import Robot
 
-TOUCH_DISTANCE = 0.001  # m; a contact point closer than this (or penetrating) counts as touching
+TOUCH_DISTANCE = 0.0  # m; a contact point at or below this distance (touching or penetrating) counts
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,7 @@ class Robot:
         self.links_by_group = {g: {j for n, j in names.items() if n.startswith(g) and not n.endswith("_joint")}
                                for g in FINGER_GROUPS}
         self.links_by_group["palm"] = {self.palm}
+        self.links_by_group["wrist"] = {names["link6"]}  # the tool flange counts as hand, not arm
         self.hand_links = set().union(*self.links_by_group.values())
         self.group_of_link = {j: g for g, links in self.links_by_group.items() for j in links}
         self.followers = [names[f] for f, _, _ in COUPLINGS]

@@ -27,16 +27,8 @@ ARM = [  # name, parent offset z, axis, lower, upper, effort, link length, radiu
     ("joint3", 0.30, "0 1 0", -2.8, 2.8, 100.0, 0.12, 0.04, 1.0),
     ("joint4", 0.12, "0 0 1", -3.1, 3.1, 50.0, 0.16, 0.035, 0.8),
     ("joint5", 0.16, "0 1 0", -2.2, 2.2, 50.0, 0.06, 0.035, 0.5),
-    ("joint6", 0.06, "0 0 1", -3.1, 3.1, 30.0, 0.03, 0.035, 0.3),
+    ("joint6", 0.06, "0 0 1", -3.1, 3.1, 30.0, 0.03, 0.03, 0.3),
 ]
-
-
-def _rpy(m: np.ndarray) -> str:
-    """URDF roll-pitch-yaw (R = Rz Ry Rx) of a rotation matrix."""
-    pitch = -np.arcsin(np.clip(m[2, 0], -1, 1))
-    roll = np.arctan2(m[2, 1], m[2, 2])
-    yaw = np.arctan2(m[1, 0], m[0, 0])
-    return f"{roll:.6f} {pitch:.6f} {yaw:.6f}"
 
 
 def _inertial(mass: float, size: tuple[float, float, float], xyz: str = "0 0 0") -> str:
@@ -92,12 +84,12 @@ def robot_urdf() -> str:
         parts.append(_link(child, _shape(f'<cylinder radius="{radius}" length="{length}"/>', f"0 0 {length / 2}"),
                            mass, (2 * radius, 2 * radius, length), f"0 0 {length / 2}"))
         parent = child
-    # Palm frame P in the flange frame F: x_P = z_F (fingers), z_P = x_F (palm normal), y_P = -y_F.
-    m = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+    # Palm frame P in the flange frame F (pitch -90 deg): x_P = z_F (fingers), y_P = y_F, z_P = -x_F (normal).
     wrist = 0.03 + 0.055  # flange face to palm centre along x_P
-    parts.append(_joint("palm_joint", "fixed", "link6", "palm", f"0.0 0 {wrist}", rpy=_rpy(m)))
+    back = 0.035  # flange axis this far behind the palm surface, so the wrist never pokes past the palm
+    parts.append(_joint("palm_joint", "fixed", "link6", "palm", f"{-back} 0 {wrist}", rpy="0 -1.5707963 0"))
     palm_body = (_shape(f'<box size="{2 * PALM_HALF} 0.08 0.025"/>', "0 0 -0.0125", color="skin")
-                 + _shape('<box size="0.045 0.05 0.025"/>', "-0.0675 0 -0.0125", color="skin"))
+                 + _shape('<box size="0.045 0.05 0.04"/>', f"-0.0675 0 {-back + 0.005}", color="skin"))
     parts.append(_link("palm", palm_body, 0.35, (0.09, 0.09, 0.025), "-0.01 0 -0.0125"))
     for finger, y in FINGERS.items():
         prox, inter = f"{finger}_proximal", f"{finger}_intermediate"

@@ -21,6 +21,7 @@ class BallTask(Task):
     name = "ball"
     grasp_height = RADIUS + 0.008  # just above the equator, so the palm edge clears the table
     grasp_radius = RADIUS
+    grasp_shift = 0.015  # cradle the ball toward the fingers, away from the wrist
     region = Region(x=(0.40, 0.52), y=(-0.12, 0.12), yaw=(-np.pi, np.pi))
 
     def __init__(self, client: BulletClient, mode: str = DEFAULT_MODE) -> None:

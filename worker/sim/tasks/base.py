@@ -26,6 +26,7 @@ class Task(ABC):
     name: str
     grasp_height: float  # palm-centre height above the table at the grasp (m)
     grasp_radius: float  # object half-width seen by the palm at that height (m)
+    grasp_shift: float = 0.0  # m the palm sits behind the object centre along the finger direction
     region: Region = Region()
     physics_options: dict[str, object] = {}
     substeps: int | None = None  # physics steps per control step; None keeps the env default
@@ -78,7 +79,7 @@ class Task(ABC):
         z = np.cross([0.0, 0.0, 1.0], x)
         y = np.cross(z, x)
         centre = np.array([obj_pos[0], obj_pos[1], self.grasp_height])
-        position = centre - (self.grasp_radius + GRASP_GAP) * z
+        position = centre - (self.grasp_radius + GRASP_GAP) * z - self.grasp_shift * x
         return position, matrix_to_quat(np.column_stack([x, y, z]))
 
 

@@ -1,0 +1,1 @@
+"""AR teleop gateway: WebSocket protocol, recording, retargeting and the simulated headset."""

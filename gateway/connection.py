@@ -1,0 +1,157 @@
+"""One client connection: lifecycle, authentication, decoding, dispatch, and a bounded outbound queue.
+
+The connection knows nothing about sockets: it takes a `send` and a `close` callable, so tests drive it
+directly with raw frames (`await conn.receive(raw)`).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+import uuid
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from gateway import codec
+from gateway.errors import CLOSE_POLICY, CLOSE_TOO_BIG, ProtocolError, from_exception
+from gateway.frames import Calibration
+from gateway.protocol import MAX_MESSAGE_BYTES, Hello
+from gateway.recorder import EpisodeRecorder
+from gateway.robot_session import RobotSession
+
+OUTBOUND_QUEUE = 512
+MAX_ERRORS = 100
+
+Send = Callable[[str | bytes], Awaitable[None]]
+Close = Callable[[int, str], Awaitable[None]]
+Authenticate = Callable[[str | None], Awaitable[str | None]]
+
+
+@dataclass
+class Episode:
+    """The episode being recorded on this connection (and its robot, unless record-only)."""
+
+    recorder: EpisodeRecorder
+    robot: RobotSession | None
+
+
+@dataclass
+class ClockSync:
+    """Lower envelope of (server receive - client capture): frame age relative to the fastest frame."""
+
+    offset_ns: int | None = None
+
+    def age_s(self, t_client_ns: int, t_server_ns: int) -> float:
+        diff = t_server_ns - t_client_ns
+        if self.offset_ns is None or diff < self.offset_ns:
+            self.offset_ns = diff
+        return (diff - self.offset_ns) / 1e9
+
+
+@dataclass
+class Connection:
+    """Protocol state of one client; feed it frames with `receive`, run `writer` as its one send task."""
+
+    send: Send
+    close: Close
+    authenticate: Authenticate
+    header_token: str | None = None
+    calibrations: Any = None
+    clock: Callable[[], int] = time.time_ns
+    session_id: str = field(default_factory=lambda: uuid.uuid4().hex[:12])
+    hello: Hello | None = None
+    operator: str = ""
+    calibration: Calibration = field(default_factory=Calibration.default)
+    clutch: bool = False
+    last_seq: int = -1
+    episode: Episode | None = None
+    last_episode_id: int | None = None
+    binary: bool = False
+    closed: bool = False
+    errors: int = 0
+    unacked: int = 0
+    sync: ClockSync = field(default_factory=ClockSync)
+    _queue: asyncio.Queue = field(default_factory=lambda: asyncio.Queue(OUTBOUND_QUEUE))
+
+    # -- outbound ------------------------------------------------------------------------------------
+    def emit(self, message: dict[str, Any]) -> None:
+        """Queue a message; a client too slow to drain its queue is cut off, never waited for."""
+        if self.closed:
+            return
+        try:
+            self._queue.put_nowait(codec.encode(message, self.binary))
+        except asyncio.QueueFull:
+            self.shutdown(CLOSE_POLICY, "outbound queue full: client too slow")
+
+    def error(self, err: ProtocolError) -> None:
+        self.emit({"type": "error", "code": err.code, "message": err.message, "seq": err.seq})
+
+    def shutdown(self, code: int, reason: str) -> None:
+        """Close after the messages already queued (the error explaining why goes out first)."""
+        if not self.closed:
+            self.closed = True
+            while True:
+                try:
+                    self._queue.put_nowait(("close", code, reason))
+                    return
+                except asyncio.QueueFull:
+                    self._queue.get_nowait()
+                    self._queue.task_done()
+
+    async def writer(self) -> None:
+        """The one task that sends: drains the queue in order until a close is queued."""
+        while True:
+            item = await self._queue.get()
+            try:
+                if isinstance(item, tuple):
+                    await self.close(item[1], item[2])
+                    return
+                await self.send(item)
+            finally:
+                self._queue.task_done()
+
+    async def flush(self) -> None:
+        """Wait until everything queued has been handed to `send` (tests)."""
+        await self._queue.join()
+
+    # -- inbound -------------------------------------------------------------------------------------
+    async def receive(self, raw: str | bytes) -> None:
+        """Handle one WebSocket message; errors are reported, fatal ones close the connection."""
+        if self.closed:
+            return
+        from gateway.handlers import HANDLERS
+
+        self.binary = isinstance(raw, bytes)
+        seq = None
+        try:
+            if len(raw) > MAX_MESSAGE_BYTES:
+                raise ProtocolError("message_too_big", f"message of {len(raw)} bytes exceeds {MAX_MESSAGE_BYTES}",
+                                    seq=codec.peek_seq(raw[:256]), close_code=CLOSE_TOO_BIG)
+            try:
+                message = codec.decode(raw)
+            except Exception:
+                seq = codec.peek_seq(raw)
+                raise
+            seq = getattr(message, "seq", None)
+            if self.hello is None and message.type != "hello":
+                raise ProtocolError("hello_required", f"send hello first (got {message.type})", seq=seq,
+                                    close_code=CLOSE_POLICY)
+            await HANDLERS[message.type](self, message)
+        except Exception as exc:  # noqa: BLE001 - every failure becomes one error reply
+            self._fail(from_exception(exc, seq))
+
+    def _fail(self, err: ProtocolError) -> None:
+        self.error(err)
+        self.errors += 1
+        if err.close_code is not None:
+            self.shutdown(err.close_code, err.message[:120])
+        elif self.errors > MAX_ERRORS:
+            self.shutdown(CLOSE_POLICY, "too many errors")
+
+    async def disconnected(self) -> None:
+        """The socket is gone: an episode in progress is kept, marked aborted."""
+        if self.episode is not None:
+            from gateway.handlers import finish_episode
+
+            await finish_episode(self, status="aborted")

@@ -1,0 +1,190 @@
+"""Message handlers, one per client message type, dispatched by one dict lookup (`HANDLERS`)."""
+
+from __future__ import annotations
+
+import asyncio
+import random
+from collections.abc import Awaitable, Callable
+from typing import Any
+
+import numpy as np
+
+from backend.db.base import utcnow
+from gateway.connection import Connection, Episode
+from gateway.errors import CLOSE_POLICY, CLOSE_UNSUPPORTED, ProtocolError
+from gateway.frames import Calibration, to_base
+from gateway.joints import ORIENTATION_VALID, POSITION_VALID, to_openxr26
+from gateway.protocol import (ACK_EVERY, HEARTBEAT_TIMEOUT_S, MAX_FRAME_AGE_S, MAX_MESSAGE_BYTES, MAX_POSITION_M,
+                              PROTOCOL_VERSION, QUAT_NORM_TOLERANCE, Calibrate, Clutch, EndEpisode, HandFrame,
+                              Hello, Label, Ping, StartEpisode)
+from gateway.recorder import EpisodeRecorder
+from gateway.robot_session import FreshFrame, RobotSession
+
+CONTROL_HAND = "right"
+
+
+async def handle_hello(conn: Connection, msg: Hello) -> None:
+    if conn.hello is not None:
+        raise ProtocolError("already_hello", "hello was already sent on this connection")
+    if msg.protocol.split(".")[0] != PROTOCOL_VERSION.split(".")[0]:
+        raise ProtocolError("unsupported_version", f"protocol {msg.protocol!r} not supported; "
+                            f"this server speaks {PROTOCOL_VERSION}", close_code=CLOSE_UNSUPPORTED)
+    operator = await conn.authenticate(conn.header_token or msg.token)
+    if operator is None:
+        raise ProtocolError("unauthorized", "missing or invalid token (write scope required)",
+                            close_code=CLOSE_POLICY)
+    conn.hello, conn.operator = msg, operator
+    conn.emit({"type": "welcome", "protocol": PROTOCOL_VERSION, "session_id": conn.session_id,
+               "server_time_ns": conn.clock(),
+               "limits": {"max_message_bytes": MAX_MESSAGE_BYTES, "ack_every": ACK_EVERY,
+                          "heartbeat_timeout_s": HEARTBEAT_TIMEOUT_S, "max_frame_age_s": MAX_FRAME_AGE_S,
+                          "max_position_m": MAX_POSITION_M, "quat_norm_tolerance": QUAT_NORM_TOLERANCE}})
+
+
+async def handle_calibrate(conn: Connection, msg: Calibrate) -> None:
+    device = conn.hello.device
+    if msg.transform is not None:
+        _check_pose(np.array([*msg.transform.p, *msg.transform.q]), None)
+        conn.calibration = Calibration.from_pose(msg.transform.p, msg.transform.q)
+        if conn.calibrations is not None:
+            await asyncio.to_thread(conn.calibrations.store, device, conn.calibration)
+    elif msg.use_stored:
+        stored = None if conn.calibrations is None else await asyncio.to_thread(conn.calibrations.load, device)
+        if stored is None:
+            raise ProtocolError("no_calibration", f"no stored calibration for device {device!r}")
+        conn.calibration = stored
+    else:
+        raise ProtocolError("invalid_message", "calibrate needs a transform or use_stored: true")
+    conn.emit({"type": "calibrated", "transform": conn.calibration.as_pose()})
+
+
+async def handle_start_episode(conn: Connection, msg: StartEpisode) -> None:
+    if conn.episode is not None:
+        raise ProtocolError("episode_active", "end the current episode first")
+    seed = msg.seed if msg.seed is not None else random.randrange(2**31)
+    hello = conn.hello
+    recorder = EpisodeRecorder(dataset=msg.dataset, task=msg.task, notes=msg.notes, operator=conn.operator,
+                               started_at=utcnow(),
+                               meta={"session_id": conn.session_id, "device": hello.device,
+                                     "joint_set": hello.joint_set, "client_frame": hello.frame,
+                                     "hand_frame": "robot_base", "rate_hz": hello.rate_hz,
+                                     "calibration": conn.calibration.as_pose(), "control": msg.control,
+                                     "seed": seed})
+    robot = None
+    if msg.control != "none":
+        try:
+            robot = await asyncio.to_thread(RobotSession, msg.task, seed, msg.control, msg.frames_per_step,
+                                            recorder, conn.emit)
+        except ValueError as exc:
+            raise ProtocolError("invalid_task", str(exc)) from None
+        robot.set_clutch(conn.clutch)
+        recorder.meta["control_hz"] = robot.control_hz
+    conn.episode = Episode(recorder, robot)
+    conn.emit({"type": "episode_started", "dataset": msg.dataset, "task": msg.task, "seed": seed,
+               "control": msg.control, "control_hz": robot.control_hz if robot else 0.0})
+    if robot is not None:
+        robot.start()
+
+
+def _check_pose(rows: np.ndarray, seq: int | None, flags: np.ndarray | None = None) -> None:
+    """NaN/inf, quaternions more than 1% off unit length, positions beyond MAX_POSITION_M."""
+    if not np.isfinite(rows).all():
+        raise ProtocolError("non_finite", "NaN or infinite value in a pose", seq=seq)
+    rows = rows.reshape(-1, rows.shape[-1])
+    pos_ok = np.ones(len(rows), bool) if flags is None else (flags & POSITION_VALID) != 0
+    rot_ok = np.ones(len(rows), bool) if flags is None else (flags & ORIENTATION_VALID) != 0
+    norms = np.linalg.norm(rows[:, 3:7], axis=1)
+    if (np.abs(norms - 1.0)[rot_ok] > QUAT_NORM_TOLERANCE).any():
+        raise ProtocolError("bad_quaternion", "a quaternion is more than 1% off unit length", seq=seq)
+    if (np.abs(rows[:, :3])[pos_ok] > MAX_POSITION_M).any():
+        raise ProtocolError("out_of_range", f"a position is more than {MAX_POSITION_M} m from the origin", seq=seq)
+
+
+async def handle_hand_frame(conn: Connection, msg: HandFrame) -> None:
+    seq = msg.seq
+    if seq == conn.last_seq:
+        raise ProtocolError("duplicate_seq", f"frame {seq} was already received; ignored", seq=seq)
+    if seq < conn.last_seq:
+        raise ProtocolError("out_of_order", f"frame {seq} arrived after {conn.last_seq}; ignored", seq=seq)
+    hello, t_server = conn.hello, conn.clock()
+    hands: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for side, hand in msg.hands.items():
+        rows, flags = to_openxr26(hello.joint_set, hand.joints, seq)
+        _check_pose(rows[:, :7], seq, flags)
+        rows[:, 3:7] /= np.linalg.norm(rows[:, 3:7], axis=1, keepdims=True)
+        hands[side] = (to_base(hello.frame, rows, conn.calibration), flags)
+    head = None
+    if msg.head is not None:
+        head = np.array([*msg.head.p, *msg.head.q])
+        _check_pose(head[None], seq)
+        head = to_base(hello.frame, np.concatenate([head, [0.0]])[None], conn.calibration)[0, :7]
+    stale = conn.sync.age_s(msg.t_client_ns, t_server) > MAX_FRAME_AGE_S
+    conn.last_seq = seq
+    episode = conn.episode
+    if episode is not None:
+        episode.recorder.add_frame(seq, msg.t_client_ns, t_server, hands, head, stale)
+    conn.unacked += 1
+    if conn.unacked >= ACK_EVERY:
+        conn.unacked = 0
+        conn.emit({"type": "ack", "last_seq": seq, "t_server_ns": t_server})
+    if episode is not None and episode.robot is not None:
+        control = hands.get(CONTROL_HAND)
+        fresh = None if stale or control is None else FreshFrame(control[0], control[1], t_server)
+        await episode.robot.offer(fresh)
+
+
+async def handle_clutch(conn: Connection, msg: Clutch) -> None:
+    conn.clutch = msg.engaged
+    if conn.episode is not None and conn.episode.robot is not None:
+        conn.episode.robot.set_clutch(msg.engaged)
+
+
+async def handle_label(conn: Connection, msg: Label) -> None:
+    if conn.episode is not None:
+        conn.episode.recorder.label = msg.label
+        if msg.notes:
+            conn.episode.recorder.notes = "\n".join(filter(None, [conn.episode.recorder.notes, msg.notes]))
+        return
+    if conn.last_episode_id is None:
+        raise ProtocolError("no_episode", "no episode to label")
+    await asyncio.to_thread(_relabel, conn.last_episode_id, msg.label, msg.notes)
+    conn.emit({"type": "labelled", "episode_id": conn.last_episode_id, "label": msg.label})
+
+
+def _relabel(episode_id: int, label: str, notes: str) -> None:
+    from backend.db.engine import session_scope
+    from backend.db.models import Episode as EpisodeRow
+
+    with session_scope() as session:
+        row = session.get(EpisodeRow, episode_id)
+        row.label = label
+        if notes:
+            row.notes = "\n".join(filter(None, [row.notes, notes]))
+
+
+async def handle_end_episode(conn: Connection, msg: EndEpisode) -> None:
+    if conn.episode is None:
+        raise ProtocolError("no_episode", "no episode in progress")
+    await finish_episode(conn, status="complete")
+
+
+async def finish_episode(conn: Connection, status: str) -> None:
+    """Stop the robot and commit the episode (complete, or aborted on disconnect) in one transaction."""
+    episode, conn.episode = conn.episode, None
+    if episode.robot is not None:
+        await episode.robot.close()
+    episode_id, steps, frames = await asyncio.to_thread(episode.recorder.save, status)
+    conn.last_episode_id = episode_id
+    conn.emit({"type": "episode_saved", "episode_id": episode_id, "steps": steps, "hand_frames": frames,
+               "status": status, "label": episode.recorder.label})
+
+
+async def handle_ping(conn: Connection, msg: Ping) -> None:
+    conn.emit({"type": "pong", "t_client_ns": msg.t_client_ns, "t_server_ns": conn.clock()})
+
+
+HANDLERS: dict[str, Callable[[Connection, Any], Awaitable[None]]] = {
+    "hello": handle_hello, "calibrate": handle_calibrate, "start_episode": handle_start_episode,
+    "hand_frame": handle_hand_frame, "clutch": handle_clutch, "label": handle_label,
+    "end_episode": handle_end_episode, "ping": handle_ping,
+}
