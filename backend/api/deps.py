@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import Annotated
 
-from fastapi import Depends, Query, Request
+from fastapi import Depends, Path, Query, Request
 from sqlalchemy.orm import Session
 
 from backend.api.errors import ApiError
@@ -64,3 +64,7 @@ class Page:
 
 
 PageDep = Annotated[Page, Depends()]
+
+MAX_INT = 2**63 - 1
+PathId = Annotated[int, Path(ge=1, le=MAX_INT)]
+QueryId = Annotated[int | None, Query(ge=1, le=MAX_INT)]

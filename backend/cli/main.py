@@ -7,12 +7,15 @@ import sys
 
 import typer
 
-from backend.cli import core
 from backend.errors import ConfigError
 
 # Each module adds its commands with `register(app)`; imports stay lazy inside the commands.
 COMMAND_MODULES = (
     "backend.cli.core",
+    "backend.cli.training",
+    "backend.cli.demos",
+    "backend.cli.teleop",
+    "backend.cli.episodes",
 )
 
 app = typer.Typer(name="dexlab", help="dexlab: AR demonstrations -> dexterous grasping policies.",
@@ -34,4 +37,3 @@ def main() -> None:
 
 
 _register_all()
-_ = core

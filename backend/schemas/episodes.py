@@ -33,7 +33,7 @@ class EpisodeDetail(EpisodePublic):
     """Episode metadata with its free-form `meta` and the names of its stored arrays."""
 
     meta: dict[str, Any]
-    arrays: list[str] = []
+    array_names: list[str] = []
 
 
 class EpisodesPublic(ORMModel):

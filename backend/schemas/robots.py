@@ -74,7 +74,7 @@ class DeploymentCreate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    policy_id: int = Field(ge=1)
+    policy_id: int = Field(ge=1, le=2**63 - 1)
     eval_episodes: int = Field(default=10, ge=0, le=1000)
     seed: int = Field(default=0, ge=0, le=2**31 - 1)
 

@@ -10,11 +10,25 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from sqlalchemy import func, select
+from sqlalchemy import func, select, text
 from sqlalchemy.orm import Session
 
 from backend.db.models import Metric
 from backend.schemas.metrics import MetricKey, MetricSeries
+
+
+_KEY_NAMES = text("""
+WITH RECURSIVE k(key) AS (
+  SELECT MIN(key) FROM metrics WHERE run_id = :run_id
+  UNION ALL
+  SELECT (SELECT MIN(key) FROM metrics WHERE run_id = :run_id AND key > k.key) FROM k WHERE k.key IS NOT NULL
+)
+SELECT key FROM k WHERE key IS NOT NULL""")
+
+
+def metric_key_names(session: Session, run_id: int) -> list[str]:
+    """The run's metric keys in order, by hopping along the (run_id, key, step) index (one probe per key)."""
+    return list(session.scalars(_KEY_NAMES, {"run_id": run_id}))
 
 
 def metric_keys(session: Session, run_id: int) -> list[MetricKey]:

@@ -15,6 +15,7 @@ import hashlib
 import itertools
 import json
 from collections.abc import Callable
+from contextlib import ExitStack
 from typing import Any
 
 from websockets.exceptions import WebSocketException
@@ -33,13 +34,14 @@ class RobotClient:
     def __init__(self, url: str, token: str = "", *, timeout: float = 10.0) -> None:
         self.url, self.token, self.timeout = url, token, timeout
         self._ws: ClientConnection | None = None
+        self._stack = ExitStack()
         self._ids = itertools.count(1)
 
     def __enter__(self) -> RobotClient:
         headers = {"Authorization": f"Bearer {self.token}"} if self.token else {}
         try:
-            self._ws = connect(self.url, additional_headers=headers, open_timeout=self.timeout,
-                               max_size=64 * 2**20)
+            self._ws = self._stack.enter_context(connect(self.url, additional_headers=headers,
+                                                         open_timeout=self.timeout, max_size=64 * 2**20))
             self._send({"type": "auth", "token": self.token})
             while True:
                 reply = self._recv(self.timeout)
@@ -60,9 +62,8 @@ class RobotClient:
 
     def close(self) -> None:
         """Close the connection (idempotent)."""
-        if self._ws is not None:
-            self._ws.close()
-            self._ws = None
+        self._ws = None
+        self._stack.close()
 
     def load_policy(self, weights: bytes, config: dict[str, Any]) -> dict[str, Any]:
         """Send a policy; the robot checks the sha256 and loads it without unpickling."""

@@ -8,8 +8,8 @@ import pytest
 @pytest.mark.timeout(120)
 def test_no_route_answers_a_server_error(client, make_token, factory):
     import schemathesis
-    from hypothesis import HealthCheck, settings
-    from schemathesis.specs.openapi.checks import not_a_server_error
+    from hypothesis import HealthCheck, given, settings
+    from schemathesis.checks import not_a_server_error
 
     run_id = factory("run", status="succeeded")
     factory("metrics", run_id=run_id, n=20)
@@ -24,7 +24,7 @@ def test_no_route_answers_a_server_error(client, make_token, factory):
 
         @settings(max_examples=8, deadline=None, database=None,
                   suppress_health_check=list(HealthCheck))
-        @schemathesis.hypothesis.given(case=op.as_strategy())
+        @given(case=op.as_strategy())
         def check(case) -> None:  # noqa: ANN001
             response = case.call(headers={"Authorization": f"Bearer {token}"})
             case.validate_response(response, checks=[not_a_server_error])

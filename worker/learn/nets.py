@@ -11,7 +11,7 @@ def mlp(in_dim: int, hidden: tuple[int, ...] | list[int], out_dim: int) -> nn.Se
     """ReLU MLP ``in -> hidden... -> out`` with a linear output."""
     layers: list[nn.Module] = []
     for width in hidden:
-        layers += [nn.Linear(in_dim, width), nn.ReLU()]
+        layers += [nn.Linear(in_dim, width), nn.ReLU(inplace=True)]  # in place: saves one allocation
         in_dim = width
     layers.append(nn.Linear(in_dim, out_dim))
     return nn.Sequential(*layers)
@@ -91,7 +91,7 @@ class TwinCritic(nn.Module):
             ws, bs = [w.detach() for w in ws], [b.detach() for b in bs]
         h = torch.baddbmm(bs[0], x.expand(self.n, *x.shape), ws[0])
         for w, b in zip(ws[1:], bs[1:], strict=True):
-            h = torch.baddbmm(b, torch.relu(h), w)
+            h = torch.baddbmm(b, torch.relu_(h), w)
         return h.squeeze(-1)
 
 

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
-PRE_GRASP_OFFSET = 0.07  # m back along the palm normal before moving in
+PRE_GRASP_OFFSET = 0.12  # m back along the palm normal: the opposing thumb (0.107 m long) swings clear
 LIFT = 0.12  # m the wrist rises after closing
 # Phase lengths in control steps: approach, pre-grasp (thumb opposes), move in, close, lift.
-PHASES = (30, 8, 14, 12, 22)
+PHASES = (30, 8, 16, 12, 22)
 
 
 @dataclass(frozen=True)

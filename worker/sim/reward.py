@@ -45,7 +45,7 @@ class RewardConfig:
 
 def cos_psi(n_hand: np.ndarray, hand_centre: np.ndarray, object_centre: np.ndarray) -> float:
     """Eq. 7: alignment of the palm normal with the direction from the hand to the object."""
-    d = object_centre - hand_centre
+    n_hand, d = np.asarray(n_hand, dtype=float), np.asarray(object_centre, float) - np.asarray(hand_centre, float)
     denom = np.linalg.norm(n_hand) * np.linalg.norm(d)
     return float(np.dot(n_hand, d) / denom) if denom > 1e-9 else 1.0
 

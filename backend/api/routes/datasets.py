@@ -13,7 +13,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 from starlette.background import BackgroundTask
 
-from backend.api.deps import PageDep, SessionDep, require_scope
+from backend.api.deps import PageDep, PathId, SessionDep, require_scope
 from backend.api.errors import ApiError, ErrorResponse
 from backend.db.models import Dataset, Episode, Scope
 from backend.schemas.datasets import DatasetPublic, DatasetsPublic
@@ -52,7 +52,7 @@ def list_datasets(session: SessionDep, page: PageDep,
 
 
 @router.get("/{dataset_id}", response_model=DatasetPublic)
-def get_dataset(dataset_id: int, session: SessionDep) -> DatasetPublic:
+def get_dataset(dataset_id: PathId, session: SessionDep) -> DatasetPublic:
     """One dataset with its episode counts."""
     return _public(session, get_dataset_or_404(session, dataset_id))
 
@@ -60,7 +60,7 @@ def get_dataset(dataset_id: int, session: SessionDep) -> DatasetPublic:
 @router.get("/{dataset_id}/export", response_class=FileResponse,
             responses={200: {"content": {"application/zip": {}, "application/x-hdf5": {}}},
                        501: {"model": ErrorResponse}})
-def export_dataset(dataset_id: int, session: SessionDep,
+def export_dataset(dataset_id: PathId, session: SessionDep,
                    format: Annotated[Literal["lerobot", "robomimic"], Query()] = "lerobot") -> FileResponse:
     """Download the dataset as a LeRobot v3 folder (zip) or one robomimic HDF5 file."""
     dataset = get_dataset_or_404(session, dataset_id)

@@ -6,8 +6,9 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query
 from sqlalchemy import func, select
+from sqlalchemy.orm import Session
 
-from backend.api.deps import PageDep, SessionDep, require_scope
+from backend.api.deps import PageDep, PathId, QueryId, SessionDep, require_scope
 from backend.api.errors import ApiError, ErrorResponse
 from backend.db.models import Episode as EpisodeRow
 from backend.db.models import EpisodeArray, EpisodeLabel, EpisodeStatus, Scope
@@ -26,7 +27,7 @@ router = APIRouter(prefix="/episodes", tags=["episodes"],
 read = [Depends(require_scope(Scope.read))]
 
 
-def _get(session: SessionDep, episode_id: int) -> EpisodeRow:
+def _get(session: Session, episode_id: int) -> EpisodeRow:
     episode = session.get(EpisodeRow, episode_id)
     if episode is None:
         raise ApiError(404, "not_found", "Episode not found.")
@@ -34,7 +35,7 @@ def _get(session: SessionDep, episode_id: int) -> EpisodeRow:
 
 
 @router.get("", response_model=EpisodesPublic, dependencies=read)
-def list_episodes(session: SessionDep, page: PageDep, dataset_id: int | None = None,
+def list_episodes(session: SessionDep, page: PageDep, dataset_id: QueryId = None,
                   task: Annotated[str | None, Query(max_length=32)] = None,
                   label: EpisodeLabel | None = None, status: EpisodeStatus | None = None) -> EpisodesPublic:
     """Episodes, newest first, filtered by dataset, task, label and status."""
@@ -53,16 +54,17 @@ def list_episodes(session: SessionDep, page: PageDep, dataset_id: int | None = N
 
 
 @router.get("/{episode_id}", response_model=EpisodeDetail, dependencies=read)
-def get_episode(episode_id: int, session: SessionDep) -> EpisodeDetail:
+def get_episode(episode_id: PathId, session: SessionDep) -> EpisodeDetail:
     """Episode metadata and the names of its arrays."""
     episode = _get(session, episode_id)
     names = session.scalars(select(EpisodeArray.name).where(EpisodeArray.episode_id == episode_id)
                             .order_by(EpisodeArray.name))
-    return EpisodeDetail.model_validate(episode).model_copy(update={"arrays": list(names)})
+    return EpisodeDetail(**EpisodePublic.model_validate(episode).model_dump(), meta=episode.meta or {},
+                         array_names=list(names))
 
 
 @router.get("/{episode_id}/steps", response_model=EpisodeSteps, dependencies=read)
-def get_episode_steps(episode_id: int, session: SessionDep,
+def get_episode_steps(episode_id: PathId, session: SessionDep,
                       names: Annotated[list[str] | None, Query(max_length=64)] = None,
                       start: Annotated[int, Query(ge=0)] = 0,
                       stop: Annotated[int | None, Query(ge=0)] = None) -> EpisodeSteps:
@@ -85,7 +87,7 @@ def get_episode_steps(episode_id: int, session: SessionDep,
 
 
 @router.patch("/{episode_id}", response_model=EpisodePublic, dependencies=[Depends(require_scope(Scope.write))])
-def update_episode(episode_id: int, body: EpisodeUpdate, session: SessionDep) -> EpisodePublic:
+def update_episode(episode_id: PathId, body: EpisodeUpdate, session: SessionDep) -> EpisodePublic:
     """Label an episode (success, failure, unlabelled, discard) or edit its notes."""
     episode = _get(session, episode_id)
     if body.label is not None:

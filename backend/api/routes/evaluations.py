@@ -6,8 +6,9 @@ from statistics import mean, pstdev
 
 from fastapi import APIRouter, Depends
 from sqlalchemy import select
+from sqlalchemy.orm import Session
 
-from backend.api.deps import PageDep, SessionDep, require_scope
+from backend.api.deps import PageDep, PathId, SessionDep, require_scope
 from backend.api.errors import ApiError, ErrorResponse
 from backend.api.routes.runs import get_run_or_404
 from backend.db.models import Evaluation, Run, Scope
@@ -23,7 +24,7 @@ router = APIRouter(tags=["evaluations"], dependencies=[Depends(require_scope(Sco
                    responses={403: {"model": ErrorResponse}, 404: {"model": ErrorResponse}})
 
 
-def _latest(session: SessionDep, run_id: int) -> Evaluation | None:
+def _latest(session: Session, run_id: int) -> Evaluation | None:
     """The newest `final` evaluation of a run, else its newest evaluation of any kind."""
     base = select(Evaluation).where(Evaluation.run_id == run_id)
     return (session.scalar(base.where(Evaluation.kind == "final").order_by(Evaluation.id.desc()).limit(1))
@@ -31,7 +32,7 @@ def _latest(session: SessionDep, run_id: int) -> Evaluation | None:
 
 
 @router.get("/runs/{run_id}/evaluation", response_model=RunEvaluation)
-def get_run_evaluation(run_id: int, session: SessionDep) -> RunEvaluation:
+def get_run_evaluation(run_id: PathId, session: SessionDep) -> RunEvaluation:
     """Success rate with its Wilson interval, n, mean reward, time to convergence and policy id."""
     run = get_run_or_404(session, run_id)
     ev = _latest(session, run_id)
@@ -47,7 +48,7 @@ def get_run_evaluation(run_id: int, session: SessionDep) -> RunEvaluation:
 
 
 @router.get("/runs/{run_id}/evaluations", response_model=EvaluationsPublic)
-def list_run_evaluations(run_id: int, session: SessionDep, page: PageDep) -> EvaluationsPublic:
+def list_run_evaluations(run_id: PathId, session: SessionDep, page: PageDep) -> EvaluationsPublic:
     """Every evaluation of a run (periodic and final), in step order."""
     get_run_or_404(session, run_id)
     rows = list(session.scalars(select(Evaluation).where(Evaluation.run_id == run_id)

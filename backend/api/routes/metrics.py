@@ -7,12 +7,12 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query
 from fastapi.responses import StreamingResponse
 
-from backend.api.deps import PageDep, SessionDep, require_scope
+from backend.api.deps import MAX_INT, PageDep, PathId, SessionDep, require_scope
 from backend.api.errors import ErrorResponse
 from backend.api.routes.runs import get_run_or_404
 from backend.db.models import Scope
 from backend.schemas.metrics import MetricKeysPublic, MetricsPublic
-from backend.services.metrics import iter_metrics_csv, metric_keys, metric_series
+from backend.services.metrics import iter_metrics_csv, metric_key_names, metric_keys, metric_series
 
 router = APIRouter(prefix="/runs/{run_id}", tags=["metrics"], dependencies=[Depends(require_scope(Scope.read))],
                    responses={403: {"model": ErrorResponse}, 404: {"model": ErrorResponse}})
@@ -27,7 +27,7 @@ def _split(keys: list[str] | None) -> list[str]:
 
 
 @router.get("/metrics/keys", response_model=MetricKeysPublic)
-def list_metric_keys(run_id: int, session: SessionDep, page: PageDep) -> MetricKeysPublic:
+def list_metric_keys(run_id: PathId, session: SessionDep, page: PageDep) -> MetricKeysPublic:
     """The run's metric keys with point count, step range, min, max and last value."""
     get_run_or_404(session, run_id)
     keys = metric_keys(session, run_id)
@@ -35,20 +35,20 @@ def list_metric_keys(run_id: int, session: SessionDep, page: PageDep) -> MetricK
 
 
 @router.get("/metrics", response_model=MetricsPublic)
-def get_metrics(run_id: int, session: SessionDep, keys: KeysQuery = None,
+def get_metrics(run_id: PathId, session: SessionDep, keys: KeysQuery = None,
                 max_points: Annotated[int, Query(ge=2, le=20_000)] = 1000,
-                step_min: Annotated[int | None, Query(ge=0)] = None,
-                step_max: Annotated[int | None, Query(ge=0)] = None) -> MetricsPublic:
+                step_min: Annotated[int | None, Query(ge=0, le=MAX_INT)] = None,
+                step_max: Annotated[int | None, Query(ge=0, le=MAX_INT)] = None) -> MetricsPublic:
     """History of each key (all keys when none given), min/max-bucketed to at most `max_points`."""
     get_run_or_404(session, run_id)
-    wanted = _split(keys) or [k.key for k in metric_keys(session, run_id)][:MAX_KEYS]
+    wanted = _split(keys) or metric_key_names(session, run_id)[:MAX_KEYS]
     data = [metric_series(session, run_id, key, max_points=max_points, step_min=step_min, step_max=step_max)
             for key in wanted]
     return MetricsPublic(run_id=run_id, data=data, count=len(data))
 
 
 @router.get("/metrics.csv", response_class=StreamingResponse, responses={200: {"content": {"text/csv": {}}}})
-def export_metrics_csv(run_id: int, session: SessionDep, keys: KeysQuery = None) -> StreamingResponse:
+def export_metrics_csv(run_id: PathId, session: SessionDep, keys: KeysQuery = None) -> StreamingResponse:
     """Every raw point of the given keys (all keys by default) as CSV: key,step,wall_time,value."""
     get_run_or_404(session, run_id)
     return StreamingResponse(iter_metrics_csv(session, run_id, _split(keys) or None), media_type="text/csv",

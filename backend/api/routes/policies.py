@@ -10,8 +10,9 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query
 from fastapi.responses import Response
 from sqlalchemy import func, select
+from sqlalchemy.orm import Session
 
-from backend.api.deps import PageDep, SessionDep, require_scope
+from backend.api.deps import PageDep, PathId, QueryId, SessionDep, require_scope
 from backend.api.errors import ApiError, ErrorResponse
 from backend.db.models import Policy, Scope
 from backend.schemas.policies import PoliciesPublic, PolicyDetail, PolicyPublic
@@ -21,7 +22,7 @@ router = APIRouter(prefix="/policies", tags=["policies"], dependencies=[Depends(
                    responses={403: {"model": ErrorResponse}, 404: {"model": ErrorResponse}})
 
 
-def get_policy_or_404(session: SessionDep, policy_id: int) -> Policy:
+def get_policy_or_404(session: Session, policy_id: int) -> Policy:
     """The policy, or a 404 in the error schema."""
     policy = session.get(Policy, policy_id)
     if policy is None:
@@ -30,7 +31,7 @@ def get_policy_or_404(session: SessionDep, policy_id: int) -> Policy:
 
 
 @router.get("", response_model=PoliciesPublic)
-def list_policies(session: SessionDep, page: PageDep, run_id: int | None = None,
+def list_policies(session: SessionDep, page: PageDep, run_id: QueryId = None,
                   task: Annotated[str | None, Query(max_length=32)] = None,
                   algorithm: Annotated[str | None, Query(max_length=32)] = None) -> PoliciesPublic:
     """Policies, newest first, filtered by run, task and algorithm."""
@@ -47,14 +48,14 @@ def list_policies(session: SessionDep, page: PageDep, run_id: int | None = None,
 
 
 @router.get("/{policy_id}", response_model=PolicyDetail)
-def get_policy(policy_id: int, session: SessionDep) -> PolicyDetail:
+def get_policy(policy_id: PathId, session: SessionDep) -> PolicyDetail:
     """One policy with its config."""
     return PolicyDetail.model_validate(get_policy_or_404(session, policy_id))
 
 
 @router.get("/{policy_id}/download", response_class=Response,
             responses={200: {"content": {"application/zip": {}}}})
-def download_policy(policy_id: int, session: SessionDep) -> Response:
+def download_policy(policy_id: PathId, session: SessionDep) -> Response:
     """A zip of `policy.safetensors` and `config.json` (sha256 of the weights in the header)."""
     policy = get_policy_or_404(session, policy_id)
     try:

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Depends
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from backend.api.deps import PageDep, SessionDep, require_scope
+from backend.api.deps import PageDep, PathId, SessionDep, require_scope
 from backend.api.errors import ApiError, ErrorField, ErrorResponse
 from backend.db.base import utcnow
 from backend.db.models import Deployment, DeploymentStatus, Policy, RobotEndpoint, Scope
@@ -75,13 +75,13 @@ def list_robots(session: SessionDep, page: PageDep) -> RobotsPublic:
 
 
 @router.get("/robots/{robot_id}", response_model=RobotPublic, dependencies=read)
-def get_robot(robot_id: int, session: SessionDep) -> RobotPublic:
+def get_robot(robot_id: PathId, session: SessionDep) -> RobotPublic:
     """One robot and its current deployment."""
     return _robot_public(session, _get(session, robot_id))
 
 
 @router.get("/robots/{robot_id}/health", response_model=RobotHealth, dependencies=read)
-def robot_health(robot_id: int, session: SessionDep) -> RobotHealth:
+def robot_health(robot_id: PathId, session: SessionDep) -> RobotHealth:
     """Ask the robot for its status now (ok false with the reason when it does not answer)."""
     robot = _get(session, robot_id)
     try:
@@ -98,7 +98,7 @@ def robot_health(robot_id: int, session: SessionDep) -> RobotHealth:
 
 @router.post("/robots/{robot_id}/deployments", response_model=DeploymentPublic, status_code=202,
              dependencies=admin, responses={409: {"model": ErrorResponse}})
-def deploy_policy(robot_id: int, body: DeploymentCreate, session: SessionDep) -> DeploymentPublic:
+def deploy_policy(robot_id: PathId, body: DeploymentCreate, session: SessionDep) -> DeploymentPublic:
     """Push a policy to the robot in the background; answers at once with the pending deployment."""
     robot = _get(session, robot_id)
     if session.get(Policy, body.policy_id) is None:
@@ -114,7 +114,7 @@ def deploy_policy(robot_id: int, body: DeploymentCreate, session: SessionDep) ->
 
 @router.post("/robots/{robot_id}/rollback", response_model=DeploymentPublic, status_code=202,
              dependencies=admin, responses={409: {"model": ErrorResponse}})
-def rollback(robot_id: int, session: SessionDep, body: DeploymentCreate | None = None) -> DeploymentPublic:
+def rollback(robot_id: PathId, session: SessionDep, body: DeploymentCreate | None = None) -> DeploymentPublic:
     """Mark the current deployment rolled_back and push the previous one's policy again."""
     robot = _get(session, robot_id)
     _no_push_in_flight(session, robot_id)
@@ -131,7 +131,7 @@ def rollback(robot_id: int, session: SessionDep, body: DeploymentCreate | None =
 
 
 @router.get("/robots/{robot_id}/deployments", response_model=DeploymentsPublic, dependencies=read)
-def list_robot_deployments(robot_id: int, session: SessionDep, page: PageDep) -> DeploymentsPublic:
+def list_robot_deployments(robot_id: PathId, session: SessionDep, page: PageDep) -> DeploymentsPublic:
     """The robot's deployments, newest first."""
     _get(session, robot_id)
     query = select(Deployment).where(Deployment.robot_id == robot_id)
@@ -141,7 +141,7 @@ def list_robot_deployments(robot_id: int, session: SessionDep, page: PageDep) ->
 
 
 @router.get("/deployments/{deployment_id}", response_model=DeploymentPublic, dependencies=read)
-def get_deployment(deployment_id: int, session: SessionDep) -> DeploymentPublic:
+def get_deployment(deployment_id: PathId, session: SessionDep) -> DeploymentPublic:
     """One deployment: state, error, evaluation episodes and successes."""
     deployment = session.get(Deployment, deployment_id)
     if deployment is None:

@@ -12,7 +12,7 @@ from fastapi.responses import StreamingResponse
 from sqlalchemy import Select, func, select
 from sqlalchemy.orm import Session
 
-from backend.api.deps import PageDep, SessionDep, WriteToken, require_scope
+from backend.api.deps import PageDep, PathId, QueryId, SessionDep, WriteToken, require_scope
 from backend.api.errors import ApiError, ErrorField, ErrorResponse
 from backend.db.engine import get_sessionmaker
 from backend.db.models import Dataset, Evaluation, Metric, Run, RunStatus, Scope
@@ -132,7 +132,7 @@ def list_runs(session: SessionDep, page: PageDep,
               algorithm: Annotated[str | None, Query(max_length=200)] = None,
               task: Annotated[str | None, Query(max_length=100)] = None,
               kind: Annotated[str | None, Query(max_length=16)] = None,
-              dataset_id: int | None = None,
+              dataset_id: QueryId = None,
               q: Annotated[str | None, Query(max_length=100, description="Name contains.")] = None,
               sort: RunSort = "-id") -> RunsPublic:
     """Runs filtered by status, algorithm(s), task(s), kind, dataset and name; sorted; paged."""
@@ -148,13 +148,13 @@ def list_runs(session: SessionDep, page: PageDep,
 
 
 @router.get("/{run_id}", response_model=RunDetail, dependencies=read)
-def get_run(run_id: int, session: SessionDep) -> RunDetail:
+def get_run(run_id: PathId, session: SessionDep) -> RunDetail:
     """One run with its resolved config."""
     return _detail(session, get_run_or_404(session, run_id))
 
 
 @router.post("/{run_id}/cancel", response_model=RunDetail, dependencies=write)
-def cancel_run(run_id: int, session: SessionDep) -> RunDetail:
+def cancel_run(run_id: PathId, session: SessionDep) -> RunDetail:
     """Cancel: a queued run at once, a running one within a heartbeat; a finished run is left as is."""
     from worker.jobs.runs import request_cancel
 
@@ -166,7 +166,7 @@ def cancel_run(run_id: int, session: SessionDep) -> RunDetail:
 
 @router.post("/{run_id}/retry", response_model=RunDetail, status_code=201, dependencies=write,
              responses={409: {"model": ErrorResponse}})
-def retry_run(run_id: int, session: SessionDep, token: WriteToken) -> RunDetail:
+def retry_run(run_id: PathId, session: SessionDep, token: WriteToken) -> RunDetail:
     """Queue a new run with the same spec as a failed or cancelled one."""
     old = get_run_or_404(session, run_id)
     if old.status not in (RunStatus.failed.value, RunStatus.cancelled.value):
@@ -190,7 +190,7 @@ def _snapshot(session: Session, run_id: int) -> dict[str, Any] | None:
             "last_step": last_step, "error": run.error}
 
 
-def _events(run_id: int, interval: float) -> Iterator[str]:
+def _events(run_id: PathId, interval: float) -> Iterator[str]:
     deadline = time.monotonic() + STREAM_SECONDS
     last: dict[str, Any] | None = None
     with get_sessionmaker()() as session:
@@ -212,7 +212,7 @@ def _events(run_id: int, interval: float) -> Iterator[str]:
 
 @router.get("/{run_id}/stream", dependencies=read, response_class=StreamingResponse,
             responses={200: {"content": {"text/event-stream": {}}}})
-def stream_run(run_id: int, session: SessionDep,
+def stream_run(run_id: PathId, session: SessionDep,
                interval: Annotated[float, Query(ge=0.2, le=10)] = 1.0) -> StreamingResponse:
     """Server-sent events: `run` (status, progress, metric point count) whenever it changes, `end` when
     the run finishes. Pass the token as `?token=` from EventSource."""

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
-
 import pytest
+
+
+def _exporters_ready() -> bool:
+    try:
+        from backend.exports import export_lerobot, export_robomimic  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def test_list_and_detail_count_episodes_by_label(client, auth, factory):
@@ -29,9 +35,17 @@ def test_datasets_need_a_token_and_exist(client, auth):
 def test_export_format_is_checked(client, auth, factory):
     factory("episode", dataset="d")
     assert client.get("/api/v1/datasets/1/export?format=csv", headers=auth["read"]).status_code == 422
+    assert client.get("/api/v1/datasets/1/export").status_code == 401
 
 
-@pytest.mark.skipif(importlib.util.find_spec("backend.exports") is None, reason="exporters not merged yet")
+@pytest.mark.skipif(_exporters_ready(), reason="exporters are merged")
+def test_export_without_exporters_is_501(client, auth, factory):
+    factory("episode", dataset="d")
+    response = client.get("/api/v1/datasets/1/export", headers=auth["read"])
+    assert response.status_code == 501 and response.json()["error"]["message"] == "Dataset exporters are not available."
+
+
+@pytest.mark.skipif(not _exporters_ready(), reason="exporters (backend/exports) not merged yet")
 @pytest.mark.parametrize(("fmt", "media"), [("lerobot", "application/zip"), ("robomimic", "application/x-hdf5")])
 def test_export_downloads_a_file(client, auth, factory, fmt, media):
     factory("episode", dataset="d", label="success")

@@ -17,7 +17,7 @@ def test_list_filters_by_task_label_and_status(client, auth, factory):
 def test_detail_lists_arrays_and_steps_slices_them(client, auth, factory):
     episode_id = factory("episode", steps=10)
     detail = client.get(f"/api/v1/episodes/{episode_id}", headers=auth["read"]).json()
-    assert "observation.state" in detail["arrays"] and detail["num_steps"] == 10
+    assert "observation.state" in detail["array_names"] and detail["num_steps"] == 10
     steps = client.get(f"/api/v1/episodes/{episode_id}/steps?names=action,next.reward&start=2&stop=5",
                        headers=auth["read"]).json()
     assert set(steps["arrays"]) == {"action", "next.reward"}

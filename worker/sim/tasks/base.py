@@ -59,7 +59,10 @@ class Task(ABC):
         return np.array([x, y, self.rest_height()]), quat
 
     def place(self, pos: np.ndarray, quat: np.ndarray) -> None:
+        """Teleport the object at rest; parking it away first drops stale contact manifolds (determinism)."""
         c = self.client
+        c.resetBasePositionAndOrientation(self.body, [0.0, 0.0, -10.0], [0, 0, 0, 1])
+        c.performCollisionDetection()
         c.resetBasePositionAndOrientation(self.body, list(pos), list(quat))
         c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
 

@@ -11,14 +11,16 @@ from worker.sim.tasks.base import Region, Task
 
 HANDLE_R, HANDLE_CENTRE_Z = 0.02, 0.08
 MASS = 0.45
-YAW_SPREAD = np.pi / 2  # chuck within +/-90 deg of the robot-to-drill direction, so it never faces the wrist
+# Chuck direction, counter-clockwise from the robot-to-drill direction: from straight away to past the
+# far (left) side, so the motor body never overhangs the palm's approach path on the right.
+YAW_RANGE = (0.0, 1.9)
 
 
 class DrillTask(Task):
     name = "drill"
     grasp_height = HANDLE_CENTRE_Z
     grasp_radius = HANDLE_R
-    region = Region(x=(0.40, 0.50), y=(-0.12, 0.12), yaw=(-YAW_SPREAD, YAW_SPREAD))
+    region = Region(x=(0.40, 0.50), y=(-0.12, 0.12), yaw=YAW_RANGE)
 
     def load(self) -> int:
         c = self.client
@@ -41,8 +43,9 @@ class DrillTask(Task):
             halfExtents=[p[1].get("halfExtents", [0, 0, 0]) for p in parts],
             lengths=[p[1].get("height", 0) for p in parts], rgbaColors=[p[4] for p in parts],
             visualFramePositions=[p[2] for p in parts], visualFrameOrientations=[p[3] for p in parts])
-        body = c.createMultiBody(MASS, col, vis, basePosition=[0.45, 0, HANDLE_CENTRE_Z],
-                                 baseInertialFramePosition=[0.039, 0.0, 0.014])
+        # PyBullet reports a base's pose at its inertial frame, so the centre of mass is kept at the handle
+        # centre (the object frame); the battery base still supports it.
+        body = c.createMultiBody(MASS, col, vis, basePosition=[0.45, 0, HANDLE_CENTRE_Z])
         c.changeDynamics(body, -1, lateralFriction=1.0, spinningFriction=0.005, rollingFriction=0.0001)
         return body
 

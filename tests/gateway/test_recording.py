@@ -1,0 +1,93 @@
+"""Recording semantics: one transaction per episode, aborted on disconnect, nothing invalid recorded."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests.gateway.helpers import Harness, frame, hello, run
+
+
+def _arrays(episode_id: int) -> dict[str, np.ndarray]:
+    from backend.db.engine import session_scope
+    from backend.store.episodes import load_episode_arrays
+
+    with session_scope() as session:
+        return load_episode_arrays(session, [episode_id])[episode_id]
+
+
+def _episode(episode_id: int):  # noqa: ANN202
+    from backend.db.engine import session_scope
+    from backend.db.models import Episode
+
+    with session_scope() as session:
+        return session.get(Episode, episode_id)
+
+
+def test_only_valid_frames_reach_the_episode(dexlab_env) -> None:  # noqa: ANN001
+    async def scenario() -> dict:
+        h = Harness()
+        bad = frame(3)
+        bad["hands"]["right"]["joints"][4]["q"] = [0.0, 0.0, 0.0, 2.0]
+        await h.feed(hello(), {"type": "start_episode", "dataset": "rec", "task": "bottle", "control": "none"})
+        await h.feed(frame(1), frame(2), frame(2), bad, frame(1), frame(4), "{broken", frame(6, joint_set="webxr25"))
+        await h.feed({"type": "label", "label": "success", "notes": "clean"})
+        saved = (await h.feed({"type": "end_episode"}))[-1]
+        assert h.errors() == ["duplicate_seq", "bad_quaternion", "out_of_order", "invalid_format", "joint_count"]
+        return saved
+
+    saved = run(scenario())
+    assert saved["type"] == "episode_saved" and saved["hand_frames"] == 3 and saved["steps"] == 0
+    arrays = _arrays(saved["episode_id"])
+    assert arrays["hand.seq"].tolist() == [1, 2, 4]
+    assert arrays["hand.right.present"].all() and not arrays["hand.left.present"].any()
+    assert (arrays["hand.t_server_ns"] > 0).all()
+    ep = _episode(saved["episode_id"])
+    assert (ep.status, ep.label, ep.meta["joint_set"]) == ("complete", "success", "openxr26")
+
+
+def test_disconnect_mid_episode_keeps_it_as_aborted(dexlab_env) -> None:  # noqa: ANN001
+    async def scenario() -> int:
+        h = Harness()
+        await h.feed(hello(), {"type": "start_episode", "dataset": "rec", "task": "bottle", "control": "none"})
+        await h.feed(frame(1), frame(2))
+        await h.conn.disconnected()
+        return h.conn.last_episode_id
+
+    episode_id = run(scenario())
+    assert _episode(episode_id).status == "aborted"
+    from backend.db.engine import session_scope
+    from backend.store.episodes import select_training_episodes
+
+    with session_scope() as session:
+        assert select_training_episodes(session, "rec", labels=("unlabelled", "success")) == []
+
+
+def test_label_after_end_relabels_the_saved_episode(dexlab_env) -> None:  # noqa: ANN001
+    async def scenario() -> int:
+        h = Harness()
+        await h.feed(hello(), {"type": "start_episode", "dataset": "rec", "task": "bottle", "control": "none"})
+        saved = (await h.feed(frame(1), {"type": "end_episode"}))[-1]
+        replies = await h.feed({"type": "label", "label": "discard"})
+        assert replies[-1] == {"type": "labelled", "episode_id": saved["episode_id"], "label": "discard"}
+        return saved["episode_id"]
+
+    assert _episode(run(scenario())).label == "discard"
+
+
+def test_calibration_is_stored_per_device(tmp_path) -> None:  # noqa: ANN001
+    from gateway.calibration_store import CalibrationStore
+
+    async def scenario() -> list[dict]:
+        first = Harness()
+        first.conn.calibrations = CalibrationStore(tmp_path / "cal.json")
+        await first.feed(hello())
+        await first.feed({"type": "calibrate", "transform": {"p": [1.0, 2.0, 3.0], "q": [0.0, 0.0, 0.0, 1.0]}})
+        second = Harness()
+        second.conn.calibrations = first.conn.calibrations
+        await second.feed(hello())
+        return await second.feed({"type": "calibrate", "use_stored": True},
+                                 {"type": "calibrate", "use_stored": False})
+
+    replies = run(scenario())
+    assert replies[0]["transform"]["p"] == [1.0, 2.0, 3.0]
+    assert replies[1]["code"] == "invalid_message"

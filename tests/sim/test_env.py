@@ -1,0 +1,82 @@
+import numpy as np
+import pytest
+
+from worker.sim.env import EPISODE_STEPS
+
+
+def _rollout(env, seed: int, steps: int = 30) -> np.ndarray:
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, *_ = env.step(rng.uniform(-1, 1, 8).astype(np.float32))
+        out.append(obs)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("task_name", ["bottle", "ball"])
+def test_same_seed_same_trajectory_even_after_other_episodes(make, task_name):
+    a, b = make(task_name), make(task_name)
+    first = _rollout(a, seed=7)
+    _rollout(b, seed=3)
+    np.testing.assert_array_equal(first, _rollout(b, seed=7))
+    assert not np.array_equal(first, _rollout(a, seed=8))
+
+
+def test_resets_randomise_the_object_inside_the_region(make):
+    env = make("drill")
+    region = env.unwrapped.task.region
+    poses = []
+    for seed in range(5):
+        env.reset(seed=seed)
+        pos, quat = env.unwrapped.object_pose()
+        assert region.x[0] <= pos[0] <= region.x[1] and region.y[0] <= pos[1] <= region.y[1]
+        poses.append(np.concatenate([pos, quat]))
+    assert np.unique(np.round(poses, 4), axis=0).shape[0] == 5
+
+
+def test_info_carries_every_term_and_event(make):
+    env = make("bottle")
+    env.reset(seed=0)
+    _, reward, *_, info = env.step(np.zeros(8, dtype=np.float32))
+    for key in ("reward/dist", "reward/smooth", "reward/succ", "reward/pose"):
+        assert isinstance(info[key], float)
+    assert reward == pytest.approx(info["reward/total"])
+    assert reward == pytest.approx(sum(info[k] for k in ("reward/dist", "reward/smooth", "reward/succ",
+                                                           "reward/pose")))
+    for key in ("success", "collision", "contact", "is_success"):
+        assert isinstance(info[key], bool)
+
+
+def test_episode_truncates_at_t(make):
+    env = make("bottle")
+    env.reset(seed=0)
+    for t in range(EPISODE_STEPS):
+        _, _, terminated, truncated, _ = env.step(np.zeros(8, dtype=np.float32))
+        if terminated:
+            pytest.skip("idle arm ended the episode early")
+    assert truncated and t == EPISODE_STEPS - 1
+
+
+@pytest.mark.parametrize("bad", [np.zeros(7), np.zeros((2, 8)), np.r_[np.zeros(7), np.nan],
+                                 np.r_[np.zeros(7), np.inf]])
+def test_bad_actions_raise(make, bad):
+    env = make("bottle")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="Action must"):
+        env.step(bad)
+
+
+def test_render_rgb_array_headless(make):
+    env = make("bottle", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8 and frame.std() > 10
+
+
+def test_action_from_targets_is_normalised_and_clipped(make):
+    env = make("bottle").unwrapped
+    env.reset(seed=0)
+    q = env.robot.arm_joint_positions()
+    a = env.action_from_targets(q + np.array([0.03, -1.0, 0, 0, 0, 0]), closure=1.0, opposition=0.0)
+    np.testing.assert_allclose(a, [0.5, -1, 0, 0, 0, 0, 1, -1], atol=1e-5)
