@@ -50,7 +50,6 @@ class Settings(BaseSettings):
     )
     max_run_attempts: int = Field(default=3, description="How often a run is started before it is marked failed.")
     worker_concurrency: int = Field(default=1, description="Tasks one `dexlab worker` runs at once.")
-    torch_threads: int = Field(default=2, description="torch.set_num_threads in training workers.")
     cors_origins: list[str] = Field(default_factory=list, description="Allowed CORS origins (off by default).")
 
     @field_validator("api_port", "gateway_port", "robot_port")

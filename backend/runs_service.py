@@ -10,6 +10,8 @@ from sqlalchemy.orm import Session
 from backend.db.models import Dataset, Episode, EpisodeLabel, EpisodeStatus, Run, RunStatus
 
 TASKS = ("bottle", "ball", "drill")
+# Job-level settings stored beside the algorithm's config (not hyper-parameters of the algorithm).
+JOB_KEYS = ("max_demos", "device")
 DEMO_ALGORITHMS = ("bc", "bc-sac", "cl-sac", "awac")
 
 
@@ -29,12 +31,17 @@ def build_train_config(*, algorithm: str, task: str, preset: str = "fast", budge
     if task not in TASKS:
         raise JobSpecError("task", f"Unknown task {task!r}. Available: {', '.join(TASKS)}")
     values = dict(overrides or {})
+    job = {key: values.pop(key) for key in JOB_KEYS if key in values}
+    if "max_demos" in job and (not isinstance(job["max_demos"], int) or job["max_demos"] <= 0):
+        raise JobSpecError("overrides", "max_demos must be a positive integer")
+    if "device" in job and job["device"] not in ("auto", "cpu", "cuda"):
+        raise JobSpecError("overrides", "device must be one of auto, cpu, cuda")
     if budget_steps is not None:
         if budget_steps <= 0:
             raise JobSpecError("budget_steps", "budget_steps must be > 0")
         values["bc_updates" if algorithm == "bc" else "total_env_steps"] = budget_steps
     try:
-        return resolve_config(algorithm, preset, values)
+        return {**resolve_config(algorithm, preset, values), **job}
     except ValueError as exc:
         message = str(exc)
         field = ("algorithm" if message.startswith("Unknown algorithm")

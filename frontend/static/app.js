@@ -19,10 +19,6 @@ const routes = [
 
 let cleanup = null;
 
-export function hashParams() {
-  return new URLSearchParams(location.hash.split("?")[1] || "");
-}
-
 async function render() {
   if (cleanup) { cleanup(); cleanup = null; }
   if (!token()) { askToken(); return; }

@@ -56,11 +56,14 @@ export class LineChart {
     new ResizeObserver(() => this.draw()).observe(this.canvas);
   }
 
+  /** Draw a dashed vertical cursor at x (null hides it). */
+  setCursor(x) { this.cursorX = x; this.draw(); }
+
   setSeries(series, xLabel) {
     this.series = series;
     if (xLabel) this.xLabel = xLabel;
-    this.el.querySelector(".chart-legend").innerHTML = series.filter((s) => s.label).map((s, i) =>
-      `<span><i style="background:${s.color || PALETTE[i % PALETTE.length]}"></i>${escapeHtml(s.label)}</span>`).join("");
+    this.el.querySelector(".chart-legend").innerHTML = series.map((s, i) => (s.label
+      ? `<span><i style="background:${s.color || PALETTE[i % PALETTE.length]}"></i>${escapeHtml(s.label)}</span>` : "")).join("");
     this.draw();
   }
 
@@ -114,6 +117,10 @@ export class LineChart {
       g.stroke();
     });
     g.restore(); g.globalAlpha = 1;
+    if (this.cursorX !== undefined && this.cursorX !== null) {
+      g.strokeStyle = "#0f172a"; g.setLineDash([4, 3]); g.beginPath();
+      g.moveTo(X(this.cursorX), m.t); g.lineTo(X(this.cursorX), m.t + ph); g.stroke(); g.setLineDash([]);
+    }
     if (this.hoverX !== null && this.hoverX > m.l) {
       const xv = x0 + ((this.hoverX - m.l) / pw) * (x1 - x0);
       g.strokeStyle = "#94a3b8"; g.beginPath(); g.moveTo(this.hoverX, m.t); g.lineTo(this.hoverX, m.t + ph); g.stroke();

@@ -8,7 +8,7 @@ def test_expert_solves_each_task(make, task):
     expert = ScriptedExpert(env)
     wins = 0
     for seed in range(5):
-        obs, _ = env.reset(seed=1000 + seed)
+        obs, _ = env.reset(seed=seed)
         expert.reset()
         for _ in range(100):
             target = expert.wrist_target()

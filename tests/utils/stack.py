@@ -41,7 +41,6 @@ def base_env(tmp_path: Path) -> dict[str, str]:
         "DEXLAB_HEARTBEAT_INTERVAL": "0.5",
         "DEXLAB_HEARTBEAT_TIMEOUT": "3",
         "DEXLAB_BROKER_VISIBILITY_TIMEOUT": "5",
-        "DEXLAB_TORCH_THREADS": "1",
     }
 
 

@@ -60,7 +60,10 @@ def run_training_job(run: Run, channel: ProgressChannel) -> dict[str, float]:
     """Train, then register the policy and the final evaluation; raise RunCancelled when stopped."""
     from worker.learn.runner import run_training
 
-    result = run_training(algo=run.algorithm, task=run.task, config=run.config, seed=run.seed,
+    from backend.runs_service import JOB_KEYS
+
+    algo_config = {k: v for k, v in run.config.items() if k not in JOB_KEYS}
+    result = run_training(algo=run.algorithm, task=run.task, config=algo_config, seed=run.seed,
                           demos=load_demonstrations(run), hooks=ChannelHooks(run, channel),
                           checkpoint_dir=run_dir(run.id) / "checkpoints",
                           device=str(run.config.get("device", "auto")))

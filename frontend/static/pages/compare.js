@@ -2,8 +2,7 @@
 // and the task x algorithm success-rate table (the paper's Table IV).
 import { api } from "../api.js";
 import { LineChart, PALETTE, smooth } from "../chart.js";
-import { hashParams } from "../app.js";
-import { escapeHtml, h, pct } from "./util.js";
+import { escapeHtml, h, hashParams, pct } from "./util.js";
 
 function interp(xs, ys, x) {
   if (x <= xs[0]) return ys[0];

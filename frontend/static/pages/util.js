@@ -42,3 +42,8 @@ export function showFieldErrors(form, err) {
   const general = form.querySelector("[data-error-for=_form]");
   if (general) general.textContent = shown ? "" : err.message;
 }
+
+/** Query parameters after `?` in the location hash. */
+export function hashParams() {
+  return new URLSearchParams(location.hash.split("?")[1] || "");
+}

@@ -1,0 +1,164 @@
+"""Gateway load: N simulated headsets in record-only mode (two hands, no robot) on loopback.
+
+Starts `dexlab gateway` on a private SQLite database, runs each client count for a bounded time, and
+reports accepted frames/s, p50/p99 ack latency, frames lost (every acknowledged frame must be in the
+database) and the gateway's CPU. Traffic goes only to 127.0.0.1.
+
+    .venv/bin/python benchmarks/gateway_load.py --clients 25,50,75,100 --seconds 8
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import msgpack
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+MAX_CLIENTS, MAX_SECONDS = 200, 60
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _hands() -> dict:
+    from gateway.hand_model import hand_rows
+
+    out = {}
+    for side, x in (("left", -0.2), ("right", 0.2)):
+        rows = hand_rows(np.array([x, 1.1, -0.4]), np.array([0.0, 0.0, 0.0, 1.0]), 0.3, 0.5)
+        out[side] = {"joints": [{"p": r[:3].tolist(), "q": r[3:7].tolist(), "r": float(r[7])} for r in rows]}
+    return out
+
+
+async def _client(url: str, token: str, k: int, rate: float, seconds: float, hands: dict, out: dict) -> None:
+    from websockets.asyncio.client import connect
+
+    sent_at: dict[int, float] = {}
+    latencies: list[float] = []
+    acked = -1
+    async with connect(url, additional_headers={"Authorization": f"Bearer {token}"}, compression=None,
+                       max_size=2**22) as ws:
+        await ws.send(msgpack.packb({"type": "hello", "protocol": "1.0", "device": f"load-{k}",
+                                     "joint_set": "openxr26", "frame": "openxr", "rate_hz": rate}))
+        assert msgpack.unpackb(await ws.recv())["type"] == "welcome"
+        await ws.send(msgpack.packb({"type": "start_episode", "dataset": "load", "task": "bottle",
+                                     "control": "none"}))
+        assert msgpack.unpackb(await ws.recv())["type"] == "episode_started"
+        done = asyncio.Event()
+        saved: dict = {}
+
+        async def reader() -> None:
+            nonlocal acked
+            async for raw in ws:
+                msg = msgpack.unpackb(raw)
+                if msg["type"] == "ack":
+                    now = time.perf_counter()
+                    acked = msg["last_seq"]
+                    latencies.append(now - sent_at.pop(acked))
+                elif msg["type"] == "episode_saved":
+                    saved.update(msg)
+                    done.set()
+                elif msg["type"] == "error":
+                    out.setdefault("errors", []).append(msg["code"])
+
+        task = asyncio.create_task(reader())
+        period, start = 1.0 / rate, time.perf_counter() + (k % 10) * 0.001
+        n = int(seconds * rate)
+        frame = {"type": "hand_frame", "seq": 0, "t_client_ns": 0, "hands": hands}
+        for seq in range(n):
+            delay = start + seq * period - time.perf_counter()
+            if delay > 0:
+                await asyncio.sleep(delay)
+            frame["seq"], frame["t_client_ns"] = seq, time.time_ns()
+            sent_at[seq] = time.perf_counter()
+            await ws.send(msgpack.packb(frame))
+        await ws.send(msgpack.packb({"type": "end_episode"}))
+        await asyncio.wait_for(done.wait(), 120)
+        task.cancel()
+    out.update(sent=n, acked=acked, latencies=latencies, episode_id=saved["episode_id"],
+               saved_frames=saved["hand_frames"])
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+async def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid: int) -> dict:
+    hands = _hands()
+    outs = [{} for _ in range(clients)]
+    cpu0, t0 = _cpu_seconds(pid), time.perf_counter()
+    await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, outs[k]) for k in range(clients)))
+    wall, cpu = time.perf_counter() - t0, _cpu_seconds(pid) - cpu0
+    from backend.db.engine import session_scope
+    from backend.store.episodes import load_episode_arrays
+
+    with session_scope() as session:
+        stored = load_episode_arrays(session, [o["episode_id"] for o in outs], ["hand.seq"])
+    lost = sum(o["sent"] - len(stored[o["episode_id"]]["hand.seq"]) for o in outs)
+    acked_missing = sum(int((stored[o["episode_id"]]["hand.seq"] <= o["acked"]).sum() != o["acked"] + 1)
+                        for o in outs)
+    lat = np.concatenate([o["latencies"] for o in outs]) * 1000
+    accepted = sum(len(stored[o["episode_id"]]["hand.seq"]) for o in outs)
+    return {"clients": clients, "offered_fps": clients * rate, "accepted_fps": round(accepted / seconds, 1),
+            "p50_ms": round(float(np.percentile(lat, 50)), 2), "p99_ms": round(float(np.percentile(lat, 99)), 2),
+            "frames_lost": lost, "acked_not_stored": acked_missing, "errors": sum(len(o.get("errors", [])) for o in outs),
+            "gateway_cpu_pct": round(100 * cpu / wall, 1), "wall_s": round(wall, 1)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--clients", default="25,50,75,100", help="Comma-separated client counts.")
+    ap.add_argument("--seconds", type=float, default=8.0, help="Streaming time per level (s).")
+    ap.add_argument("--rate", type=float, default=90.0, help="Frames per second per headset.")
+    args = ap.parse_args()
+    levels = [int(c) for c in args.clients.split(",")]
+    if max(levels) > MAX_CLIENTS or args.seconds > MAX_SECONDS:
+        sys.exit(f"bounded: at most {MAX_CLIENTS} clients and {MAX_SECONDS} s per level")
+    tmp = Path(tempfile.mkdtemp(prefix="dexlab-load-"))
+    port = _free_port()
+    env = {**os.environ, "DEXLAB_DATABASE_URL": f"sqlite:///{tmp}/load.sqlite", "DEXLAB_DATA_DIR": str(tmp),
+           "DEXLAB_GATEWAY_PORT": str(port), "DEXLAB_API_HOST": "127.0.0.1"}
+    os.environ.update(env)
+    from backend.db import migrate
+    from backend.db.engine import session_scope
+    from backend.db.models import Scope
+    from backend.security import create_token
+
+    migrate.upgrade()
+    with session_scope() as session:
+        token = create_token(session, scope=Scope.write, name="load")[1]
+    proc = subprocess.Popen([sys.executable, "-m", "backend.cli", "gateway"], cwd=REPO, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.time() + 60
+        while socket.socket().connect_ex(("127.0.0.1", port)) != 0:
+            if time.time() > deadline or proc.poll() is not None:
+                sys.exit("gateway did not start")
+            time.sleep(0.2)
+        url = f"ws://127.0.0.1:{port}/v1/teleop"
+        print(f"{os.cpu_count()} cores; {args.rate:.0f} Hz, two hands, msgpack, {args.seconds:.0f} s per level")
+        for clients in levels:
+            result = asyncio.run(_level(url, token, clients, args.rate, args.seconds, proc.pid))
+            print(json.dumps(result), flush=True)
+    finally:
+        proc.terminate()
+        proc.wait(30)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,144 @@
+"""The dashboard in headless Chromium: start a run and watch it learn, compare runs, deploy a policy."""
+
+from __future__ import annotations
+
+import math
+import re
+
+from playwright.sync_api import expect
+
+from tests.api.fake_robot import fake_robot
+from tests.browser.conftest import screenshot
+from tests.utils.processes import start_worker, stop_process
+
+
+def test_token_prompt_then_start_probe_run_and_watch_its_curve_grow(page_for, dexlab_env, tmp_path, factory):
+    factory("episode", dataset="bottle-demos", label="success", steps=30)
+    worker = start_worker(dexlab_env, tmp_path, "browser")
+    try:
+        page = page_for("write")
+        page.goto("/#/new")
+        page.select_option("#f-kind", "probe")
+        page.fill("#f-seeds", "0, 0")
+        page.click("button[type=submit]")
+        expect(page.locator("[data-error-for=seeds]")).to_contain_text("seeds must be distinct")
+        page.fill("#f-seeds", "1")
+        page.fill("#f-budget", "40")
+        page.fill("#f-overrides", '{"step_seconds": 0.15}')
+        screenshot(page, "new-run")
+        page.click("button[type=submit]")
+        expect(page).to_have_url(re.compile(r"#/runs/\d+$"))
+        root = page.locator("#points").locator("xpath=../..")
+        page.wait_for_function("() => +document.querySelector('#view > div').dataset.points > 0", timeout=60_000)
+        first = int(root.get_attribute("data-points"))
+        page.wait_for_function(f"() => +document.querySelector('#view > div').dataset.points > {first}", timeout=30_000)
+        expect(page.locator("#status")).to_have_text("succeeded", timeout=60_000)
+        page.wait_for_function("() => +document.querySelector('#view > div').dataset.points == 40", timeout=15_000)
+        expect(page.locator(".chart-title").first).to_have_text("probe/step")
+        screenshot(page, "run")
+    finally:
+        stop_process(worker)
+
+
+def _seed_runs(factory) -> list[int]:
+    from backend.db.engine import session_scope
+    from backend.db.models import Metric
+
+    ids = []
+    for algorithm, scale in (("cl-sac", 1.0), ("sac", 0.5)):
+        for seed in (0, 1):
+            run_id = factory("run", algorithm=algorithm, task="bottle", seed=seed, name=f"{algorithm}-bottle-s{seed}",
+                             progress=1.0, current_step=3000, total_steps=3000)
+            with session_scope() as session:
+                session.add_all(Metric(run_id=run_id, key=key, step=i * 10, wall_time=100.0 + i,
+                                       value=f(i, scale, seed)) for i in range(300)
+                                for key, f in (("charts/episodic_return", lambda i, s, sd: 800 * s * (1 - math.exp(-i / 80))
+                                                + 40 * math.sin(i / 3 + sd)),
+                                               ("charts/success_rate", lambda i, s, sd: s * min(1, i / 200)),
+                                               ("losses/qf1_loss", lambda i, s, sd: 50 * math.exp(-i / 60) + 2)))
+            for step, rate in ((1000, 0.3 * scale), (3000, 0.9 * scale - 0.05 * seed)):
+                factory("evaluation", run_id=run_id, step=step, kind="final" if step == 3000 else "periodic",
+                        success_rate=rate, success_ci_low=max(0, rate - 0.2), success_ci_high=min(1, rate + 0.15))
+            ids.append(run_id)
+    return ids
+
+
+def test_runs_table_compare_and_run_page(page_for, factory):
+    ids = _seed_runs(factory)
+    page = page_for("read")
+    page.goto("/#/runs")
+    expect(page.locator("tbody tr")).to_have_count(4)
+    page.click("th[data-sort=best_success]")
+    expect(page.locator("tbody tr").first.locator("td").nth(2)).to_have_text("sac-bottle-s1")
+    page.click("th[data-sort=best_success]")
+    expect(page.locator("tbody tr").first.locator("td").nth(2)).to_have_text("cl-sac-bottle-s0")
+    page.select_option("select[name=algorithm]", "cl-sac")
+    expect(page.locator("tbody tr")).to_have_count(2)
+    screenshot(page, "runs")
+    page.locator("[data-select]").nth(0).check()
+    page.locator("[data-select]").nth(1).check()
+    page.select_option("select[name=algorithm]", "")
+    expect(page.locator("tbody tr")).to_have_count(4)
+    page.locator("[data-select]").nth(2).check()
+    page.locator("[data-select]").nth(3).check()
+    page.click("#compare")
+    expect(page.locator(".chart-legend span")).to_have_count(4)
+    page.check("#group")
+    expect(page.locator(".chart-legend span")).to_have_count(2)
+    expect(page.locator(".chart-legend")).to_contain_text("cl-sac (n=2)")
+    expect(page.locator("#table td.cell-good")).to_contain_text("88%")
+    screenshot(page, "compare")
+    page.goto(f"/#/runs/{ids[0]}")
+    expect(page.locator(".chart-title")).to_have_count(4)
+    page.fill("#smooth", "0.9")
+    page.select_option("#xaxis", "wall_time")
+    screenshot(page, "run-detail")
+
+
+def test_register_robot_deploy_policy_and_see_it_active(page_for, factory):
+    factory("policy", name="cl-sac-bottle", weights=b"weights-1")
+    factory("policy", name="sac-bottle", weights=b"weights-2")
+    with fake_robot() as robot:
+        page = page_for("admin")
+        page.goto("/#/robots")
+        page.fill("input[name=name]", "sim-arm")
+        page.fill("input[name=url]", "http://wrong")
+        page.click("#register button")
+        expect(page.locator("[data-error-for=url]")).not_to_be_empty()
+        page.fill("input[name=url]", robot.url)
+        page.fill("input[name=token]", robot.token)
+        page.click("#register button")
+        card = page.locator("[data-robot]")
+        expect(card).to_have_count(1)
+        card.locator("[data-episodes]").fill("6")
+        card.locator("[data-deploy]").click()
+        expect(card.locator("[data-current]")).to_contain_text("active")
+        expect(card.locator("[data-current]")).to_contain_text("50%")
+        card.locator("[data-policy]").select_option(index=1)
+        card.locator("[data-deploy]").click()
+        expect(card.locator("[data-history] tr")).to_have_count(3)
+        expect(card.locator("[data-history] tr").nth(1)).to_contain_text("active")
+        card.locator("[data-rollback]").click()
+        expect(card.locator("[data-history]")).to_contain_text("rolled_back")
+        card.locator("[data-health]").click()
+        expect(card.locator("[data-health-out]")).to_contain_text("ok")
+        screenshot(page, "robots")
+    assert len(robot.loaded) == 3
+
+
+def test_datasets_label_and_episode_player(page_for, factory):
+    for label in ("success", "unlabelled", "failure"):
+        factory("episode", dataset="bottle-demos", label=label, steps=60, operator="ana")
+    page = page_for("write")
+    page.goto("/#/datasets")
+    page.click("tr[data-id]")
+    rows = page.locator("#episodes tbody tr")
+    expect(rows).to_have_count(3)
+    rows.nth(1).locator("button[data-label=discard]").click()
+    expect(rows.nth(1)).to_contain_text("discard")
+    screenshot(page, "datasets")
+    rows.nth(0).locator("a").click()
+    expect(page.locator(".chart-title").first).to_contain_text("action")
+    page.fill("#scrub", "30")
+    expect(page.locator("#at")).to_contain_text("step 30")
+    screenshot(page, "episode")
