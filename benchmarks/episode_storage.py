@@ -18,7 +18,19 @@ import uuid
 from contextlib import contextmanager
 
 import numpy as np
-from sqlalchemy import Column, Float, Integer, LargeBinary, MetaData, Table, create_engine, insert, make_url, select, text
+from sqlalchemy import (
+    Column,
+    Float,
+    Integer,
+    LargeBinary,
+    MetaData,
+    Table,
+    create_engine,
+    insert,
+    make_url,
+    select,
+    text,
+)
 from sqlalchemy.orm import Session
 
 STEPS_PER_EPISODE = 100
@@ -148,8 +160,8 @@ def main() -> None:
             print(f"{kind:<11} {layout:<13} {r['insert_s']:>9.2f} {r['load_s']:>8.2f} {args.steps / r['load_s']:>13,.0f}")
         ratio = {k: results["row-per-step"][k] / results["columnar"][k] for k in ("insert_s", "load_s")}
         print(f"{kind:<11} {'speed-up':<13} {ratio['insert_s']:>8.1f}x {ratio['load_s']:>7.1f}x")
-        print(json.dumps({"database": kind, "steps": args.steps, **{f"{layout}_{k}": v for layout, r in results.items()
-                                                                    for k, v in r.items()}}))
+        flat = {f"{layout}_{k}": v for layout, r in results.items() for k, v in r.items()}
+        print(json.dumps({"database": kind, "steps": args.steps, **flat}))
 
 
 if __name__ == "__main__":

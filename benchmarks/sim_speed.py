@@ -1,4 +1,4 @@
-"""Env steps per second for each task, against bare stepSimulation of the same scene, and with 2 processes.
+"""Env steps/s per task on one core, beside bare stepSimulation of the same run, and with 2 processes.
 
 Usage: python benchmarks/sim_speed.py [--steps 2000] [--soft-steps 600]
 Random actions (fixed seed), a reset every T = 100 steps (reset time is included in the env figure).
@@ -23,9 +23,22 @@ def _label(task: str, options: dict) -> str:
 
 
 def env_rate(task: str, options: dict, steps: int) -> tuple[float, float, float]:
-    """(env steps/s, bare physics-equivalent steps/s, mean reset ms) in this process."""
+    """(env steps/s, bare steps/s, mean reset ms) in this process.
+
+    "Bare" is the same run's time inside stepSimulation alone (the physics of exactly the same scene and
+    motion), so bare/env - 1 is the share of time our Python adds on top of the physics.
+    """
     env = worker.sim.make_env(task, **options)
     u = env.unwrapped
+    physics = [0.0]
+    step_simulation = u.client.stepSimulation
+
+    def timed_step() -> None:
+        t0 = time.perf_counter()
+        step_simulation()
+        physics[0] += time.perf_counter() - t0
+
+    u.client.stepSimulation = timed_step
     rng = np.random.default_rng(0)
     actions = rng.uniform(-1, 1, (steps, 8)).astype(np.float32)
     env.reset(seed=0)
@@ -39,16 +52,8 @@ def env_rate(task: str, options: dict, steps: int) -> tuple[float, float, float]
             reset_time += time.perf_counter() - t0
             resets += 1
     env_s = time.perf_counter() - start
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for i in range(steps):
-        if i % 100 == 0:
-            env.step(actions[i])  # re-aim the motors now and then, so the arm keeps moving
-        for _ in range(u.substeps):
-            u.client.stepSimulation()
-    bare_s = time.perf_counter() - start
     env.close()
-    return steps / env_s, steps / bare_s, 1000 * reset_time / max(resets, 1)
+    return steps / env_s, steps / physics[0], 1000 * reset_time / max(resets, 1)
 
 
 def _worker(args: tuple[str, dict, int]) -> float:
@@ -70,9 +75,7 @@ def main() -> None:
         env_sps, bare_sps, reset_ms = env_rate(task, options, steps)
         os.sched_setaffinity(0, set(range(os.cpu_count())))
         with mp.get_context("spawn").Pool(2) as pool:
-            t0 = time.perf_counter()
-            pool.map(_worker, [(task, options, steps)] * 2)
-            pair = 2 * steps / (time.perf_counter() - t0)
+            pair = sum(pool.map(_worker, [(task, options, steps)] * 2))  # each times its own loop
         os.sched_setaffinity(0, {0})
         print(f"{_label(task, options):18s} {env_sps:12.0f} {bare_sps:13.0f} {bare_sps / env_sps - 1:9.1%} "
               f"{reset_ms:9.2f} {pair:14.0f}")

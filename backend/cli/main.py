@@ -14,6 +14,7 @@ COMMAND_MODULES = (
     "backend.cli.core",
     "backend.cli.training",
     "backend.cli.demos",
+    "backend.cli.bench",
     "backend.cli.teleop",
     "backend.cli.episodes",
 )

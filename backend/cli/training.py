@@ -18,7 +18,7 @@ def register(app: typer.Typer) -> None:
 def train(
     algo: str = typer.Option(..., "--algo", help="bc, sac, bc-sac, cl-sac, awac or ppo."),
     task: str = typer.Option(..., "--task", help="bottle, ball or drill."),
-    dataset: str = typer.Option("", "--dataset", help="Dataset of demonstrations (needed by bc, bc-sac, cl-sac, awac)."),
+    dataset: str = typer.Option("", "--dataset", help="Demonstrations (needed by bc, bc-sac, cl-sac, awac)."),
     seed: int = typer.Option(42, "--seed"),
     preset: str = typer.Option("fast", "--preset", help="paper or fast."),
     budget_steps: int | None = typer.Option(None, "--budget-steps", help="Environment steps (bc: updates)."),

@@ -16,7 +16,6 @@ from sqlalchemy.orm import Session
 from backend.db.models import Metric
 from backend.schemas.metrics import MetricKey, MetricSeries
 
-
 _KEY_NAMES = text("""
 WITH RECURSIVE k(key) AS (
   SELECT MIN(key) FROM metrics WHERE run_id = :run_id

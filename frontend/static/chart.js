@@ -30,7 +30,7 @@ export function fmt(v) {
   const a = Math.abs(v);
   if (a >= 1e6) return (v / 1e6).toFixed(a >= 1e7 ? 0 : 1) + "M";
   if (a >= 1e4) return (v / 1e3).toFixed(a >= 1e5 ? 0 : 1) + "k";
-  if (a >= 100) return v.toFixed(0);
+  if (a >= 100 || Number.isInteger(v)) return v.toFixed(0);
   if (a >= 1) return v.toFixed(2);
   return a === 0 ? "0" : v.toPrecision(2);
 }
@@ -100,7 +100,8 @@ export class LineChart {
       g.fillText(fmt(t), 4, Y(t) + 4);
     }
     for (const t of niceTicks(x0, x1, Math.max(2, Math.floor(pw / 90)))) {
-      g.fillText(fmt(t), X(t) - 10, h - 14);
+      const label = fmt(t);
+      g.fillText(label, Math.min(X(t) - 10, w - m.r - g.measureText(label).width), h - 14);
     }
     g.fillText(this.xLabel, m.l + pw - g.measureText(this.xLabel).width, h - 2);
     g.save(); g.beginPath(); g.rect(m.l, m.t, pw, ph); g.clip();

@@ -58,9 +58,8 @@ def load_demonstrations(run: Run):  # noqa: ANN201 - Demonstrations | None
 
 def run_training_job(run: Run, channel: ProgressChannel) -> dict[str, float]:
     """Train, then register the policy and the final evaluation; raise RunCancelled when stopped."""
-    from worker.learn.runner import run_training
-
     from backend.runs_service import JOB_KEYS
+    from worker.learn.runner import run_training
 
     algo_config = {k: v for k, v in run.config.items() if k not in JOB_KEYS}
     result = run_training(algo=run.algorithm, task=run.task, config=algo_config, seed=run.seed,

@@ -107,9 +107,11 @@ class Robot:
         s = self.client.getLinkState(self.body, self.palm, computeForwardKinematics=True)
         return np.array(s[4]), np.array(s[5])
 
-    def palm_normal(self, quat_xyzw: np.ndarray) -> np.ndarray:
-        """n_hand of eq. 7: the palm frame's +z axis."""
-        return np.array(self.client.getMatrixFromQuaternion(quat_xyzw)).reshape(3, 3)[:, 2]
+    @staticmethod
+    def palm_normal(quat_xyzw: np.ndarray) -> np.ndarray:
+        """n_hand of eq. 7: the palm frame's +z axis (third column of the rotation matrix)."""
+        x, y, z, w = quat_xyzw
+        return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
 
     def inverse_kinematics(self, position: np.ndarray, quaternion_xyzw: np.ndarray,
                            iterations: int = 1) -> np.ndarray:

@@ -61,7 +61,7 @@ export function robotsPage() {
           .map(([k, v]) => `<div class="stat"><span>${k}</span><b>${v}</b></div>`).join("") : `<span class="muted">Nothing deployed.</span>`;
         const history = (await api(`/robots/${robot.id}/deployments`, { query: { limit: 5 } })).data;
         card.querySelector("[data-history]").innerHTML = `<tr><th>deployment</th><th>policy</th><th>status</th><th>episodes</th><th>success</th><th>error</th><th>updated</th></tr>` +
-          history.map((d) => `<tr data-deployment="${d.id}"><td>#${d.id}</td><td>#${d.policy_id}</td><td>${badge(d.status)}</td><td>${d.episodes}</td>
+          history.map((d) => `<tr data-deployment="${d.id}"><td>#${d.id}</td><td>#${d.policy_id}</td><td>${badge(d.status === "active" && d.id !== c?.id ? "superseded" : d.status)}</td><td>${d.episodes}</td>
             <td>${pct(d.success_rate)}</td><td class="error">${escapeHtml(d.error || "")}</td><td class="muted">${when(d.updated_at)}</td></tr>`).join("");
       }
     }

@@ -7,7 +7,7 @@ const GROUPS = ["charts/", "eval/", "losses/", "reward/"];
 const order = (k) => { const i = GROUPS.findIndex((g) => k.startsWith(g)); return (i < 0 ? GROUPS.length : i) + k; };
 
 /** Chart series of one metric: min/max envelope and raw line as a faint shadow, smoothed line on top. */
-export function metricSeries(series, { weight, xAxis, color, label }) {
+export function metricSeries(series, { weight, xAxis, color = "#2563eb", label }) {
   const x = xAxis === "wall_time" ? series.wall_time.map((t) => t - series.wall_time[0]) : series.step;
   return [
     { x, y: series.value, lo: series.min, hi: series.max, color, alpha: 0.22, width: 1, bandAlpha: 0.12 },
