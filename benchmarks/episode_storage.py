@@ -157,7 +157,8 @@ def main() -> None:
             with database(kind) as url:
                 results[layout] = bench(url, episodes)
             r = results[layout]
-            print(f"{kind:<11} {layout:<13} {r['insert_s']:>9.2f} {r['load_s']:>8.2f} {args.steps / r['load_s']:>13,.0f}")
+            rate = args.steps / r["load_s"]
+            print(f"{kind:<11} {layout:<13} {r['insert_s']:>9.2f} {r['load_s']:>8.2f} {rate:>13,.0f}")
         ratio = {k: results["row-per-step"][k] / results["columnar"][k] for k in ("insert_s", "load_s")}
         print(f"{kind:<11} {'speed-up':<13} {ratio['insert_s']:>8.1f}x {ratio['load_s']:>7.1f}x")
         flat = {f"{layout}_{k}": v for layout, r in results.items() for k, v in r.items()}
