@@ -84,12 +84,17 @@ def main() -> None:
             times.append(time.perf_counter() - start)
         return statistics.median(times), size
 
+    start = time.perf_counter()
+    page_open()
+    cold_s = time.perf_counter() - start
     page_s, page_points = timed(page_open)
     raw_s, raw_points = timed(raw_fetch)
-    print(f"run page open (detail + downsampled metrics + evaluations): median {page_s * 1000:.0f} ms, "
+    print(f"run page open, first (cold, bucketing in SQL): {cold_s * 1000:.0f} ms")
+    print(f"run page open, again (series unchanged, cached): median {page_s * 1000:.0f} ms, "
           f"{page_points:,} points returned")
     print(f"raw full fetch (CSV of every point): median {raw_s * 1000:.0f} ms, {raw_points:,} points returned")
-    print(f"ratio raw / downsampled: {raw_s / page_s:.1f}x; page open under 1 s: {page_s < 1.0}")
+    print(f"ratio raw / downsampled: cold {raw_s / cold_s:.1f}x, cached {raw_s / page_s:.1f}x; "
+          f"cold page open under 1 s: {cold_s < 1.0}")
 
 
 if __name__ == "__main__":

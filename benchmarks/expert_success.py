@@ -37,8 +37,10 @@ def main() -> None:
     args = parser.parse_args()
     for task in args.tasks:
         rate, outcomes, seconds = run(task, args.episodes)
-        print(f"{task:7s} success {rate:6.1%} over {args.episodes} seeds (0..{args.episodes - 1})  "
-              f"{dict(outcomes)}  {seconds:.1f} s")
+        print(
+            f"{task:7s} success {rate:6.1%} over {args.episodes} seeds (0..{args.episodes - 1})  "
+            f"{dict(outcomes)}  {seconds:.1f} s"
+        )
 
 
 if __name__ == "__main__":

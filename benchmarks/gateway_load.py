@@ -87,7 +87,7 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
             sent_at[seq] = time.perf_counter()
             await ws.send(msgpack.packb(frame))
         await ws.send(msgpack.packb({"type": "end_episode"}))
-        await asyncio.wait_for(done.wait(), 120)
+        await asyncio.wait_for(done.wait(), 30)
         task.cancel()
     out.update(sent=n, acked=acked, latencies=latencies, episode_id=saved["episode_id"],
                saved_frames=saved["hand_frames"])
@@ -135,15 +135,16 @@ def main() -> None:
            "DEXLAB_GATEWAY_PORT": str(port), "DEXLAB_API_HOST": "127.0.0.1"}
     os.environ.update(env)
     from backend.db import migrate
-    from backend.db.engine import session_scope
+    from backend.db.engine import reset_engine_cache, session_scope
     from backend.db.models import Scope
     from backend.security import create_token
 
     migrate.upgrade()
     with session_scope() as session:
         token = create_token(session, scope=Scope.write, name="load")[1]
+    reset_engine_cache()  # hold no SQLite connection while the gateway writes
     proc = subprocess.Popen([sys.executable, "-m", "backend.cli", "gateway"], cwd=REPO, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+                            stdout=open(tmp / "gateway.log", "wb"), stderr=subprocess.STDOUT)
     try:
         deadline = time.time() + 60
         while socket.socket().connect_ex(("127.0.0.1", port)) != 0:

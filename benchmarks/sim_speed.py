@@ -67,8 +67,10 @@ def main() -> None:
     parser.add_argument("--soft-steps", type=int, default=600, help="env steps for the soft-body ball")
     args = parser.parse_args()
     os.sched_setaffinity(0, {0})
-    print(f"{'task':18s} {'env steps/s':>12s} {'bare steps/s':>13s} {'overhead':>9s} {'reset ms':>9s} "
-          f"{'2 procs total':>14s}")
+    print(
+        f"{'task':18s} {'env steps/s':>12s} {'bare steps/s':>13s} {'overhead':>9s} {'reset ms':>9s} "
+        f"{'2 procs total':>14s}"
+    )
     for task, options in CASES:
         soft = task == "ball" and not options
         steps = args.soft_steps if soft else args.steps
@@ -77,8 +79,10 @@ def main() -> None:
         with mp.get_context("spawn").Pool(2) as pool:
             pair = sum(pool.map(_worker, [(task, options, steps)] * 2))  # each times its own loop
         os.sched_setaffinity(0, {0})
-        print(f"{_label(task, options):18s} {env_sps:12.0f} {bare_sps:13.0f} {bare_sps / env_sps - 1:9.1%} "
-              f"{reset_ms:9.2f} {pair:14.0f}")
+        print(
+            f"{_label(task, options):18s} {env_sps:12.0f} {bare_sps:13.0f} {bare_sps / env_sps - 1:9.1%} "
+            f"{reset_ms:9.2f} {pair:14.0f}"
+        )
 
 
 if __name__ == "__main__":

@@ -98,14 +98,25 @@ class EpisodeRecorder:
         return out
 
     def save(self, status: str) -> tuple[int, int, int]:
-        """Commit the episode in one transaction; returns (episode id, steps, hand frames)."""
+        """Commit the episode in one transaction; returns (episode id, steps, hand frames).
+
+        Retried once when another connection created the same new dataset concurrently.
+        """
+        from sqlalchemy.exc import IntegrityError
+
         from backend.db.engine import session_scope
         from backend.store.episodes import save_episode
 
         arrays = self.arrays()
-        with session_scope() as session:
-            episode = save_episode(session, dataset=self.dataset, task=self.task, arrays=arrays, status=status,
-                                   label=self.label, operator=self.operator, source="gateway", notes=self.notes,
-                                   meta=self.meta, sim_success=bool(self.sim_success) if self.num_steps else None,
-                                   started_at=self.started_at)
-            return episode.id, self.num_steps, self.num_frames
+        for attempt in range(2):
+            try:
+                with session_scope() as session:
+                    episode = save_episode(
+                        session, dataset=self.dataset, task=self.task, arrays=arrays, status=status,
+                        label=self.label, operator=self.operator, source="gateway", notes=self.notes, meta=self.meta,
+                        sim_success=bool(self.sim_success) if self.num_steps else None, started_at=self.started_at)
+                    return episode.id, self.num_steps, self.num_frames
+            except IntegrityError:
+                if attempt:
+                    raise
+        raise AssertionError("unreachable")

@@ -3,11 +3,14 @@
 A series of N raw points is cut into `max_points` equal step ranges; each bucket answers its first step
 and wall time, its mean, and its exact min and max, so spikes survive downsampling (MLflow's sampling
 hides them). The GROUP BY runs inside the database over the (run_id, key, step) index, so a
-1,000,000-point series answers with a few thousand numbers instead of a million rows.
+1,000,000-point series answers with a few thousand numbers instead of a million rows; the result is
+cached in-process until the series grows.
 """
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Iterator
 
 from sqlalchemy import func, select, text
@@ -15,6 +18,11 @@ from sqlalchemy.orm import Session
 
 from backend.db.models import Metric
 from backend.schemas.metrics import MetricKey, MetricSeries
+
+# Points are insert-only, so a bucketed series stays valid while its (count, last step) do not change.
+_CACHE: OrderedDict[tuple, MetricSeries] = OrderedDict()
+_CACHE_SIZE = 256
+_CACHE_LOCK = threading.Lock()
 
 _KEY_NAMES = text("""
 WITH RECURSIVE k(key) AS (
@@ -62,15 +70,25 @@ def metric_series(session: Session, run_id: int, key: str, *, max_points: int,
         values = [r[2] for r in rows]
         return MetricSeries(key=key, total=total, downsampled=False, step=[r[0] for r in rows],
                             wall_time=[r[1] for r in rows], value=values, min=values, max=values)
+    cache_key = (str(session.get_bind().url), run_id, key, max_points, step_min, step_max, total, hi)
+    with _CACHE_LOCK:
+        if cache_key in _CACHE:
+            _CACHE.move_to_end(cache_key)
+            return _CACHE[cache_key]
     bucket = ((Metric.step - lo) * max_points // (hi - lo + 1)).label("bucket")
     rows = session.execute(
         select(func.min(Metric.step), func.min(Metric.wall_time), func.avg(Metric.value),
                func.min(Metric.value), func.max(Metric.value))
         .where(*where).group_by(bucket).order_by(bucket)
     ).all()
-    return MetricSeries(key=key, total=total, downsampled=True, step=[r[0] for r in rows],
-                        wall_time=[r[1] for r in rows], value=[float(r[2]) for r in rows],
-                        min=[r[3] for r in rows], max=[r[4] for r in rows])
+    series = MetricSeries(key=key, total=total, downsampled=True, step=[r[0] for r in rows],
+                          wall_time=[r[1] for r in rows], value=[float(r[2]) for r in rows],
+                          min=[r[3] for r in rows], max=[r[4] for r in rows])
+    with _CACHE_LOCK:
+        _CACHE[cache_key] = series
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return series
 
 
 def iter_metrics_csv(session: Session, run_id: int, keys: list[str] | None, batch: int = 20_000

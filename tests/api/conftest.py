@@ -52,7 +52,8 @@ def factory(dexlab_env: dict[str, str]) -> Callable[..., Any]:
                 steps = fields.pop("steps", 5)
                 arrays = {"observation.state": np.zeros((steps, 20), np.float32),
                           "action": np.ones((steps, 8), np.float32), "next.reward": np.arange(steps, dtype=np.float32),
-                          "next.done": np.zeros(steps, bool), "timestamp": np.arange(steps) / 10.0}
+                          "next.done": np.zeros(steps, bool), "next.success": np.zeros(steps, bool),
+                      "timestamp": np.arange(steps) / 10.0}
                 row = save_episode(session, dataset=fields.pop("dataset", "demos"), task=fields.pop("task", "bottle"),
                                    arrays=arrays, **fields)
             elif what == "policy":

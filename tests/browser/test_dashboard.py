@@ -40,6 +40,13 @@ def test_token_prompt_then_start_probe_run_and_watch_its_curve_grow(page_for, de
         stop_process(worker)
 
 
+CURVES = {
+    "charts/episodic_return": lambda i, s, seed: 800 * s * (1 - math.exp(-i / 80)) + 40 * math.sin(i / 3 + seed),
+    "charts/success_rate": lambda i, s, seed: s * min(1, i / 200),
+    "losses/qf1_loss": lambda i, s, seed: 50 * math.exp(-i / 60) + 2,
+}
+
+
 def _seed_runs(factory) -> list[int]:
     from backend.db.engine import session_scope
     from backend.db.models import Metric
@@ -51,11 +58,8 @@ def _seed_runs(factory) -> list[int]:
                              progress=1.0, current_step=3000, total_steps=3000)
             with session_scope() as session:
                 session.add_all(Metric(run_id=run_id, key=key, step=i * 10, wall_time=100.0 + i,
-                                       value=f(i, scale, seed)) for i in range(300)
-                                for key, f in (("charts/episodic_return", lambda i, s, sd: 800 * s * (1 - math.exp(-i / 80))
-                                                + 40 * math.sin(i / 3 + sd)),
-                                               ("charts/success_rate", lambda i, s, sd: s * min(1, i / 200)),
-                                               ("losses/qf1_loss", lambda i, s, sd: 50 * math.exp(-i / 60) + 2)))
+                                       value=f(i, scale, seed))
+                                for i in range(300) for key, f in CURVES.items())
             for step, rate in ((1000, 0.3 * scale), (3000, 0.9 * scale - 0.05 * seed)):
                 factory("evaluation", run_id=run_id, step=step, kind="final" if step == 3000 else "periodic",
                         success_rate=rate, success_ci_low=max(0, rate - 0.2), success_ci_high=min(1, rate + 0.15))

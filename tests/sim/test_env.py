@@ -42,8 +42,7 @@ def test_info_carries_every_term_and_event(make):
     for key in ("reward/dist", "reward/smooth", "reward/succ", "reward/pose"):
         assert isinstance(info[key], float)
     assert reward == pytest.approx(info["reward/total"])
-    assert reward == pytest.approx(sum(info[k] for k in ("reward/dist", "reward/smooth", "reward/succ",
-                                                           "reward/pose")))
+    assert reward == pytest.approx(sum(info[k] for k in ("reward/dist", "reward/smooth", "reward/succ", "reward/pose")))
     for key in ("success", "collision", "contact", "is_success"):
         assert isinstance(info[key], bool)
 
@@ -51,15 +50,12 @@ def test_info_carries_every_term_and_event(make):
 def test_episode_truncates_at_t(make):
     env = make("bottle")
     env.reset(seed=0)
-    for t in range(EPISODE_STEPS):
-        _, _, terminated, truncated, _ = env.step(np.zeros(8, dtype=np.float32))
-        if terminated:
-            pytest.skip("idle arm ended the episode early")
-    assert truncated and t == EPISODE_STEPS - 1
+    ends = [env.step(np.zeros(8, dtype=np.float32))[2:4] for _ in range(EPISODE_STEPS)]
+    assert ends[-1] == (False, True)
+    assert not any(terminated or truncated for terminated, truncated in ends[:-1])
 
 
-@pytest.mark.parametrize("bad", [np.zeros(7), np.zeros((2, 8)), np.r_[np.zeros(7), np.nan],
-                                 np.r_[np.zeros(7), np.inf]])
+@pytest.mark.parametrize("bad", [np.zeros(7), np.zeros((2, 8)), np.r_[np.zeros(7), np.nan], np.r_[np.zeros(7), np.inf]])
 def test_bad_actions_raise(make, bad):
     env = make("bottle")
     env.reset(seed=0)

@@ -9,6 +9,12 @@ Eq. (11) as printed puts only the diagonal pairs in the denominator; that readin
 minimised by making all positive similarities equal, not high), so we use the SimCLR form the paper
 cites: the denominator runs over sim(h_E(j), h_A(k)) for all k.
 
+Positives share their state, so a head that reads only the state already tells the positive from the
+batch negatives: the paper's loss then reaches ~0 without constraining the action (we measured
+accuracy 1.0 and L_CL ~ 0.01 while the actor drifted from the demos). ``cl_same_state_negatives = M``
+adds M negatives g(s_j, a_E_k) (another expert action at the same state) per row, which only an
+action-sensitive head can reject; 0 keeps the paper's form.
+
 Q-normalisation: the +1000 success reward drives |Q| to ~5e4, beside which xi4 * L_CL (~ln B) is noise.
 With ``q_norm="mean_abs"`` the SAC term is divided by mean|Q(s, a_pi)| (detached, as in TD3+BC), which
 leaves the SAC gradient's direction and the critic untouched and keeps xi4 meaningful. The head g is
@@ -26,12 +32,18 @@ from worker.learn.nets import ProjectionHead, adam
 from worker.learn.sac import SAC
 
 
-def info_nce(anchors: torch.Tensor, positives: torch.Tensor, temperature: float) -> tuple[torch.Tensor, torch.Tensor]:
+def info_nce(anchors: torch.Tensor, positives: torch.Tensor, temperature: float,
+             extra_negatives: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
     """InfoNCE with cosine similarity: row j's positive is positives[j], the other rows are negatives.
 
+    ``extra_negatives`` (M, B, d) adds M more negatives per row (row j sees extra_negatives[:, j]).
     Returns the loss (mean over rows) and the top-1 accuracy of picking the positive.
     """
-    logits = F.normalize(anchors, dim=-1) @ F.normalize(positives, dim=-1).T / temperature
+    anchors = F.normalize(anchors, dim=-1)
+    logits = anchors @ F.normalize(positives, dim=-1).T / temperature
+    if extra_negatives is not None:
+        extra = torch.einsum("bd,mbd->bm", anchors, F.normalize(extra_negatives, dim=-1)) / temperature
+        logits = torch.cat([logits, extra], dim=1)
     labels = torch.arange(logits.shape[0], device=logits.device)
     loss = F.cross_entropy(logits, labels)
     accuracy = (logits.argmax(dim=1) == labels).float().mean()
@@ -56,7 +68,7 @@ class CLSAC(SAC):
         scale = 1.0 / q_pi.detach().abs().mean().clamp_min(1e-6) if self.cfg.q_norm == "mean_abs" else 1.0
         expert_pi, _, _ = self.actor.sample(expert.obs)
         cl_loss, accuracy = info_nce(self.head(expert.obs, expert.actions), self.head(expert.obs, expert_pi),
-                                     self.cfg.cl_temperature)
+                                     self.cfg.cl_temperature, self._same_state_negatives(expert))
         loss = scale * sac_term + self.cfg.cl_weight * cl_loss
         metrics = {
             "losses/cl_loss": cl_loss.detach(),
@@ -64,6 +76,16 @@ class CLSAC(SAC):
             "diag/q_scale": torch.as_tensor(scale).detach(),
         }
         return loss, metrics
+
+    def _same_state_negatives(self, expert: Batch) -> torch.Tensor | None:
+        """g(s_j, a_E_k) for M random other expert actions k: negatives the state alone cannot reject."""
+        m, n = self.cfg.cl_same_state_negatives, expert.obs.shape[0]
+        if m == 0 or n < 2:
+            return None
+        shifts = torch.randint(1, n, (m, 1), device=expert.obs.device)
+        idx = (torch.arange(n, device=expert.obs.device) + shifts) % n  # (M, B), never the row itself
+        obs = expert.obs.expand(m, *expert.obs.shape)
+        return self.head(obs, expert.actions[idx])
 
     def _stateful(self) -> list[str]:
         return [*super()._stateful(), "head"]

@@ -48,8 +48,8 @@ class CommonConfig:
     """Multiply env rewards by this before learning (logged returns stay unscaled)."""
     obs_norm: Literal["none", "demos"] = "none"
     """Observation normalisation: none, or fixed mean/std of the demonstration states."""
-    torch_threads: int = 2
-    """torch.set_num_threads for the learner (0 = leave torch's default)."""
+    torch_threads: int = 1
+    """torch.set_num_threads for the learner (0 = torch's default); 2 helps only on an idle 2-core box."""
 
 
 @dataclass
@@ -128,6 +128,8 @@ class CLSACConfig(BCSACConfig):
     """Output size of the projection head."""
     cl_batch_size: int = 256
     """Expert pairs per InfoNCE batch, drawn without replacement."""
+    cl_same_state_negatives: int = 0
+    """Extra negatives g(s_j, a_E_k) per expert state (0 = the paper's batch negatives only)."""
     q_norm: Literal["mean_abs", "none"] = "mean_abs"
     """Scale the SAC actor term by 1/mean|Q| (TD3+BC) so xi4 * L_CL keeps its share at |Q| ~ 5e4."""
 

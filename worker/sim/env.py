@@ -19,7 +19,7 @@ from worker.sim.tasks import TASK_CLASSES
 PHYSICS_HZ = 240
 """Physics rate (PyBullet default time step 1/240 s)."""
 SOLVER_ITERATIONS = 20
-"""Constraint-solver iterations per physics step (PyBullet's default 50 costs ~40% more, same grasps)."""
+"""Solver iterations per physics step for rigid tasks (PyBullet's 50 costs ~40% more, same grasps)."""
 CONTROL_HZ = 24
 """Control rate: one env step = PHYSICS_HZ / CONTROL_HZ = 10 physics steps."""
 EPISODE_STEPS = 100
@@ -33,10 +33,14 @@ HOME_ARM_Q = np.array([-0.717, 0.452, 2.42, -0.735, -1.369, -1.391])
 STATE_DIM, ACTION_DIM = 20, 8
 
 _POS_BOUND, _Q_BOUND = 2.0, np.pi
-_OBS_LOW = np.array([-_Q_BOUND] * 6 + [-_POS_BOUND] * 3 + [-1.0] * 3 + [0.0, 0.0] + [-_POS_BOUND] * 3
-                    + [-2 * _POS_BOUND] * 3, dtype=np.float32)
-_OBS_HIGH = np.array([_Q_BOUND] * 6 + [_POS_BOUND] * 3 + [1.0] * 3 + [1.0, 1.0] + [_POS_BOUND] * 3
-                     + [2 * _POS_BOUND] * 3, dtype=np.float32)
+_OBS_LOW = np.array(
+    [-_Q_BOUND] * 6 + [-_POS_BOUND] * 3 + [-1.0] * 3 + [0.0, 0.0] + [-_POS_BOUND] * 3 + [-2 * _POS_BOUND] * 3,
+    dtype=np.float32,
+)
+_OBS_HIGH = np.array(
+    [_Q_BOUND] * 6 + [_POS_BOUND] * 3 + [1.0] * 3 + [1.0, 1.0] + [_POS_BOUND] * 3 + [2 * _POS_BOUND] * 3,
+    dtype=np.float32,
+)
 
 
 class DexGraspEnv(gym.Env):
@@ -44,11 +48,19 @@ class DexGraspEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_HZ}
 
-    def __init__(self, task: str = "bottle", render_mode: str | None = None,
-                 reward: RewardConfig | dict[str, float] | None = None, noise_std: float = 0.003,
-                 dropout: float = 0.02, detector: ObjectDetector | None = None, lift_height: float = LIFT_HEIGHT,
-                 terminate_on_collision: bool = True, episode_steps: int = EPISODE_STEPS,
-                 task_options: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        task: str = "bottle",
+        render_mode: str | None = None,
+        reward: RewardConfig | dict[str, float] | None = None,
+        noise_std: float = 0.003,
+        dropout: float = 0.02,
+        detector: ObjectDetector | None = None,
+        lift_height: float = LIFT_HEIGHT,
+        terminate_on_collision: bool = True,
+        episode_steps: int = EPISODE_STEPS,
+        task_options: dict[str, Any] | None = None,
+    ) -> None:
         if task not in TASK_CLASSES:
             raise ValueError(f"Unknown task '{task}'. Available: {', '.join(TASK_CLASSES)}")
         if render_mode not in (None, "rgb_array"):
@@ -68,13 +80,12 @@ class DexGraspEnv(gym.Env):
         if task_cls.deformable_world(task_options):
             c.resetSimulation(c.RESET_USE_DEFORMABLE_WORLD)
         c.setGravity(0, 0, -9.81)
-        c.setPhysicsEngineParameter(fixedTimeStep=1.0 / PHYSICS_HZ, numSolverIterations=SOLVER_ITERATIONS,
-                                    deterministicOverlappingPairs=1,
-                                    **task_cls.physics_options)
+        physics = {"numSolverIterations": SOLVER_ITERATIONS} | task_cls.physics_options
+        c.setPhysicsEngineParameter(fixedTimeStep=1.0 / PHYSICS_HZ, deterministicOverlappingPairs=1, **physics)
         self.table = self._load_table()
         self.robot = Robot(c)
         self.task = task_cls(c, **task_options)
-        self.substeps = self.task.substeps or PHYSICS_HZ // CONTROL_HZ
+        self.substeps = PHYSICS_HZ // CONTROL_HZ
         self.robot.reset_joints(HOME_ARM_Q)
         self._initial_state = c.saveState()
         self._t = 0
@@ -116,8 +127,14 @@ class DexGraspEnv(gym.Env):
 
         state, palm, normal, obj = self._true_state()
         contacts = read_contacts(self.client, self.robot, self.task.body, self.table)
-        events = detect_events(contacts, obj[2] - self._rest_z, self.lift_height, self._touched,
-                               self._t >= self.episode_steps, self.terminate_on_collision)
+        events = detect_events(
+            contacts,
+            obj[2] - self._rest_z,
+            self.lift_height,
+            self._touched,
+            self._t >= self.episode_steps,
+            self.terminate_on_collision,
+        )
         self._touched |= events.touching
         dist = float(np.sum((state - self.target_state) ** 2))
         terms = reward_terms(dist, self._prev_dist, events, cos_psi(normal, palm, obj), self.reward_config)
@@ -168,8 +185,9 @@ class DexGraspEnv(gym.Env):
         obj = self.task.pose()[0]
         return self._compose(q, palm, normal, hand, obj), palm, normal, obj
 
-    def _compose(self, q: np.ndarray, palm: np.ndarray, normal: np.ndarray, hand: np.ndarray,
-                 obj: np.ndarray) -> np.ndarray:
+    def _compose(
+        self, q: np.ndarray, palm: np.ndarray, normal: np.ndarray, hand: np.ndarray, obj: np.ndarray
+    ) -> np.ndarray:
         frac = hand / self.robot.hand_upper
         return np.concatenate([q, palm, normal, [frac[1:].mean(), frac[0]], obj, obj - palm])
 
@@ -199,5 +217,12 @@ def _validate_action(action: np.ndarray) -> np.ndarray:
 
 
 def _info(terms: dict[str, float], events: Events) -> dict[str, Any]:
-    return {**terms, "success": events.success, "collision": events.collision, "contact": events.contact,
-            "touching": events.touching, "lifted": events.lifted, "is_success": events.success}
+    return {
+        **terms,
+        "success": events.success,
+        "collision": events.collision,
+        "contact": events.contact,
+        "touching": events.touching,
+        "lifted": events.lifted,
+        "is_success": events.success,
+    }

@@ -50,8 +50,15 @@ def read_contacts(client: BulletClient, robot: Robot, obj: int, table: int) -> C
     return Contacts(frozenset(groups), robot_table, arm_object, object_table)
 
 
-def detect_events(contacts: Contacts, lift: float, lift_height: float, touched_before: bool,
-                  last_step: bool, collision_ends: bool, min_groups: int = 2) -> Events:
+def detect_events(
+    contacts: Contacts,
+    lift: float,
+    lift_height: float,
+    touched_before: bool,
+    last_step: bool,
+    collision_ends: bool,
+    min_groups: int = 2,
+) -> Events:
     """Success: lifted by ``lift_height`` off the table in a grasp of >= ``min_groups`` hand parts.
 
     Collision: the robot touches the table, or an arm link (not the hand) touches the object.

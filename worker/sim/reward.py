@@ -67,8 +67,9 @@ def pose_reward(cos: float, cfg: RewardConfig) -> float:
     return slope * (cos - cfg.lambda_th)
 
 
-def reward_terms(dist_sq: float, prev_dist_sq: float, events: Events, cos: float,
-                 cfg: RewardConfig) -> dict[str, float]:
+def reward_terms(
+    dist_sq: float, prev_dist_sq: float, events: Events, cos: float, cfg: RewardConfig
+) -> dict[str, float]:
     """Eq. 4 split into its weighted terms; ``reward/total`` is their sum."""
     terms = {
         "reward/dist": -dist_sq,

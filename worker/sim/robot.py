@@ -9,8 +9,14 @@ from worker.sim.assets import ROBOT_URDF
 
 ARM_JOINTS = ("joint1", "joint2", "joint3", "joint4", "joint5", "joint6")
 # Hand actuators in the order of ``Robot.hand_state`` (Inspire: thumb yaw, thumb pitch, index .. little).
-HAND_ACTUATORS = ("thumb_proximal_yaw_joint", "thumb_proximal_pitch_joint", "index_proximal_joint",
-                  "middle_proximal_joint", "ring_proximal_joint", "pinky_proximal_joint")
+HAND_ACTUATORS = (
+    "thumb_proximal_yaw_joint",
+    "thumb_proximal_pitch_joint",
+    "index_proximal_joint",
+    "middle_proximal_joint",
+    "ring_proximal_joint",
+    "pinky_proximal_joint",
+)
 # Distal joints geared to an actuator: (follower, driver, ratio).
 COUPLINGS = (
     ("index_intermediate_joint", "index_proximal_joint", 1.0),
@@ -32,8 +38,7 @@ class Robot:
 
     def __init__(self, client: BulletClient) -> None:
         self.client = client
-        self.body = client.loadURDF(str(ROBOT_URDF), useFixedBase=True,
-                                    flags=client.URDF_USE_INERTIA_FROM_FILE)
+        self.body = client.loadURDF(str(ROBOT_URDF), useFixedBase=True, flags=client.URDF_USE_INERTIA_FROM_FILE)
         names = {}
         self.lower, self.upper = {}, {}
         for j in range(client.getNumJoints(self.body)):
@@ -45,13 +50,17 @@ class Robot:
         self.arm = [names[n] for n in ARM_JOINTS]
         self.actuators = [names[n] for n in HAND_ACTUATORS]
         self.palm = names[PALM_LINK]
-        self.movable = [j for j in range(client.getNumJoints(self.body))
-                        if client.getJointInfo(self.body, j)[2] != client.JOINT_FIXED]
+        self.movable = [
+            j
+            for j in range(client.getNumJoints(self.body))
+            if client.getJointInfo(self.body, j)[2] != client.JOINT_FIXED
+        ]
         self.arm_lower = np.array([self.lower[j] for j in self.arm])
         self.arm_upper = np.array([self.upper[j] for j in self.arm])
         self.hand_upper = np.array([self.upper[j] for j in self.actuators])
-        self.links_by_group = {g: {j for n, j in names.items() if n.startswith(g) and not n.endswith("_joint")}
-                               for g in FINGER_GROUPS}
+        self.links_by_group = {
+            g: {j for n, j in names.items() if n.startswith(g) and not n.endswith("_joint")} for g in FINGER_GROUPS
+        }
         self.links_by_group["palm"] = {self.palm}
         self.links_by_group["wrist"] = {names["link6"]}  # the tool flange counts as hand, not arm
         self.hand_links = set().union(*self.links_by_group.values())
@@ -60,15 +69,13 @@ class Robot:
         for follower, driver, ratio in COUPLINGS:
             f, d = names[follower], names[driver]
             client.setJointMotorControl2(self.body, f, client.VELOCITY_CONTROL, force=0.0)
-            c = client.createConstraint(self.body, d, self.body, f, client.JOINT_GEAR, [0, 0, 1], [0, 0, 0],
-                                        [0, 0, 0])
+            c = client.createConstraint(self.body, d, self.body, f, client.JOINT_GEAR, [0, 0, 1], [0, 0, 0], [0, 0, 0])
             # Bullet enforces q_driver + gearRatio * q_follower = 0; erp removes velocity-level drift.
             client.changeConstraint(c, gearRatio=-1.0 / ratio, maxForce=50.0, erp=0.8)
         for j, (lo, hi) in ((j, (self.lower[j], self.upper[j])) for j in self.movable):
             client.changeDynamics(self.body, j, jointLowerLimit=lo, jointUpperLimit=hi)
         for j in self.hand_links:
             client.changeDynamics(self.body, j, lateralFriction=1.5, spinningFriction=0.01, rollingFriction=0.0001)
-        self._ratio = {names[f]: (names[d], r) for f, d, r in COUPLINGS}
 
     def reset_joints(self, arm_q: np.ndarray) -> None:
         """Teleport the arm to ``arm_q`` with an open hand and hold it there."""
@@ -82,12 +89,19 @@ class Robot:
     def command(self, arm_targets: np.ndarray, closure: float, opposition: float) -> None:
         """Position targets for the arm and the two hand-pose commands in [0, 1]."""
         c = self.client
-        c.setJointMotorControlArray(self.body, self.arm, c.POSITION_CONTROL, targetPositions=list(arm_targets),
-                                    forces=ARM_FORCE)
+        c.setJointMotorControlArray(
+            self.body, self.arm, c.POSITION_CONTROL, targetPositions=list(arm_targets), forces=ARM_FORCE
+        )
         hand = self.hand_upper * np.array([opposition, closure, closure, closure, closure, closure])
         for j, q in zip(self.actuators, hand, strict=True):
-            c.setJointMotorControl2(self.body, j, c.POSITION_CONTROL, targetPosition=float(q), force=HAND_FORCE,
-                                    maxVelocity=HAND_MAX_VELOCITY)
+            c.setJointMotorControl2(
+                self.body,
+                j,
+                c.POSITION_CONTROL,
+                targetPosition=float(q),
+                force=HAND_FORCE,
+                maxVelocity=HAND_MAX_VELOCITY,
+            )
 
     def joint_positions(self) -> tuple[np.ndarray, np.ndarray]:
         """(arm joint angles (6), hand actuator angles (6)) in one query."""
@@ -113,8 +127,7 @@ class Robot:
         x, y, z, w = quat_xyzw
         return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
 
-    def inverse_kinematics(self, position: np.ndarray, quaternion_xyzw: np.ndarray,
-                           iterations: int = 1) -> np.ndarray:
+    def inverse_kinematics(self, position: np.ndarray, quaternion_xyzw: np.ndarray, iterations: int = 1) -> np.ndarray:
         """Arm joint angles that put the palm frame at the pose, seeded from the current arm state.
 
         With ``iterations > 1`` the solve is refined by temporarily moving the arm to each solution
@@ -123,8 +136,9 @@ class Robot:
         c = self.client
         saved = self.arm_joint_positions() if iterations > 1 else None
         for k in range(iterations):
-            sol = c.calculateInverseKinematics(self.body, self.palm, list(position), list(quaternion_xyzw),
-                                               maxNumIterations=50, residualThreshold=1e-5)
+            sol = c.calculateInverseKinematics(
+                self.body, self.palm, list(position), list(quaternion_xyzw), maxNumIterations=50, residualThreshold=1e-5
+            )
             q = np.clip(np.array(sol[:6]), self.arm_lower, self.arm_upper)
             if k < iterations - 1:
                 for j, v in zip(self.arm, q, strict=True):

@@ -79,6 +79,6 @@ def export_dataset(dataset_id: PathId, session: SessionDep,
         archive = shutil.make_archive(str(tmp / f"{dataset.name}-lerobot"), "zip", tmp, dataset.name)
         return FileResponse(archive, media_type="application/zip", filename=Path(archive).name,
                             background=cleanup)
-    except ValueError as exc:
+    except (LookupError, ValueError) as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         raise ApiError(409, "export_failed", f"Export failed: {exc}") from exc

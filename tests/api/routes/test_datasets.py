@@ -52,3 +52,10 @@ def test_export_downloads_a_file(client, auth, factory, fmt, media):
     response = client.get(f"/api/v1/datasets/1/export?format={fmt}", headers=auth["read"])
     assert response.status_code == 200, response.text
     assert response.headers["content-type"].startswith(media) and len(response.content) > 0
+
+
+@pytest.mark.skipif(not _exporters_ready(), reason="exporters (backend/exports) not merged yet")
+def test_export_of_a_dataset_without_exportable_episodes_is_409(client, auth, factory):
+    factory("episode", dataset="d", status="aborted")
+    response = client.get("/api/v1/datasets/1/export", headers=auth["read"])
+    assert response.status_code == 409 and response.json()["error"]["code"] == "export_failed"

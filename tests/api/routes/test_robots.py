@@ -22,7 +22,8 @@ def test_register_never_returns_the_token(client, auth):
     assert "s3cret" not in response.text
     assert "s3cret" not in client.get("/api/v1/robots", headers=auth["read"]).text
     again = client.post("/api/v1/robots", json=body, headers=auth["admin"])
-    assert again.status_code == 409 and again.json()["error"]["message"] == "A robot with this name is already registered."
+    assert again.status_code == 409
+    assert again.json()["error"]["message"] == "A robot with this name is already registered."
 
 
 def test_bad_robot_is_422_and_writes_nothing(client, auth):

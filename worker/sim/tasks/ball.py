@@ -23,6 +23,7 @@ class BallTask(Task):
     grasp_radius = RADIUS
     grasp_shift = 0.015  # cradle the ball toward the fingers, away from the wrist
     region = Region(x=(0.40, 0.52), y=(-0.12, 0.12), yaw=(-np.pi, np.pi))
+    physics_options = {"numSolverIterations": 50}  # the FEM grasp slips with fewer (53% vs 100% expert)
 
     def __init__(self, client: BulletClient, mode: str = DEFAULT_MODE) -> None:
         if mode not in MODES:
@@ -40,19 +41,39 @@ class BallTask(Task):
             col = c.createCollisionShape(c.GEOM_SPHERE, radius=RADIUS)
             vis = c.createVisualShape(c.GEOM_SPHERE, radius=RADIUS, rgbaColor=[0.95, 0.45, 0.1, 1])
             body = c.createMultiBody(MASS, col, vis, basePosition=[0.45, 0, RADIUS])
-            c.changeDynamics(body, -1, lateralFriction=1.2, rollingFriction=0.002, spinningFriction=0.005,
-                             contactStiffness=CONTACT_STIFFNESS, contactDamping=CONTACT_DAMPING)
+            c.changeDynamics(
+                body,
+                -1,
+                lateralFriction=1.2,
+                rollingFriction=0.002,
+                spinningFriction=0.005,
+                contactStiffness=CONTACT_STIFFNESS,
+                contactDamping=CONTACT_DAMPING,
+            )
             return body
         return self._load_soft([0.45, 0.0, RADIUS], [0.0, 0.0, 0.0, 1.0])
 
     def _load_soft(self, pos: list[float], quat: list[float]) -> int:
         fem = self.mode == "fem"
         return self.client.loadSoftBody(
-            str(BALL_MESH), basePosition=pos, baseOrientation=quat, scale=RADIUS, mass=MASS,
-            useNeoHookean=int(fem), NeoHookeanMu=6000, NeoHookeanLambda=10000, NeoHookeanDamping=0.05,
-            useMassSpring=int(not fem), useBendingSprings=0, springElasticStiffness=200,
-            springDampingStiffness=0.5, useSelfCollision=0, frictionCoeff=1.0, collisionMargin=0.002,
-            useFaceContact=1)
+            str(BALL_MESH),
+            basePosition=pos,
+            baseOrientation=quat,
+            scale=RADIUS,
+            mass=MASS,
+            useNeoHookean=int(fem),
+            NeoHookeanMu=6000,
+            NeoHookeanLambda=10000,
+            NeoHookeanDamping=0.05,
+            useMassSpring=int(not fem),
+            useBendingSprings=0,
+            springElasticStiffness=200,
+            springDampingStiffness=0.5,
+            useSelfCollision=0,
+            frictionCoeff=1.0,
+            collisionMargin=0.002,
+            useFaceContact=1,
+        )
 
     def place(self, pos: np.ndarray, quat: np.ndarray) -> None:
         """Soft bodies are not covered by saveState/restoreState, so the 43-node mesh is rebuilt (~1.3 ms)."""

@@ -29,7 +29,6 @@ class Task(ABC):
     grasp_shift: float = 0.0  # m the palm sits behind the object centre along the finger direction
     region: Region = Region()
     physics_options: dict[str, object] = {}
-    substeps: int | None = None  # physics steps per control step; None keeps the env default
 
     def __init__(self, client: BulletClient, **options: object) -> None:
         if options:

@@ -26,23 +26,34 @@ class DrillTask(Task):
         c = self.client
         along_x = c.getQuaternionFromEuler([0.0, np.pi / 2, 0.0])
         parts = [  # shape, dimensions, position in the object frame, orientation, colour
-            (c.GEOM_BOX, {"halfExtents": [0.05, 0.035, 0.015]}, [0.02, 0.0, -0.065], [0, 0, 0, 1],
-             [0.15, 0.15, 0.15, 1]),
-            (c.GEOM_CYLINDER, {"radius": HANDLE_R, "height": 0.10}, [0.0, 0.0, 0.0], [0, 0, 0, 1],
-             [0.1, 0.6, 0.3, 1]),
+            (
+                c.GEOM_BOX,
+                {"halfExtents": [0.05, 0.035, 0.015]},
+                [0.02, 0.0, -0.065],
+                [0, 0, 0, 1],
+                [0.15, 0.15, 0.15, 1],
+            ),
+            (c.GEOM_CYLINDER, {"radius": HANDLE_R, "height": 0.10}, [0.0, 0.0, 0.0], [0, 0, 0, 1], [0.1, 0.6, 0.3, 1]),
             (c.GEOM_CYLINDER, {"radius": 0.03, "height": 0.14}, [0.05, 0.0, 0.08], along_x, [0.1, 0.6, 0.3, 1]),
             (c.GEOM_CYLINDER, {"radius": 0.012, "height": 0.04}, [0.14, 0.0, 0.08], along_x, [0.3, 0.3, 0.3, 1]),
         ]
         col = c.createCollisionShapeArray(
-            [p[0] for p in parts], radii=[p[1].get("radius", 0) for p in parts],
+            [p[0] for p in parts],
+            radii=[p[1].get("radius", 0) for p in parts],
             halfExtents=[p[1].get("halfExtents", [0, 0, 0]) for p in parts],
-            lengths=[p[1].get("height", 0) for p in parts], collisionFramePositions=[p[2] for p in parts],
-            collisionFrameOrientations=[p[3] for p in parts])
+            lengths=[p[1].get("height", 0) for p in parts],
+            collisionFramePositions=[p[2] for p in parts],
+            collisionFrameOrientations=[p[3] for p in parts],
+        )
         vis = c.createVisualShapeArray(
-            [p[0] for p in parts], radii=[p[1].get("radius", 0) for p in parts],
+            [p[0] for p in parts],
+            radii=[p[1].get("radius", 0) for p in parts],
             halfExtents=[p[1].get("halfExtents", [0, 0, 0]) for p in parts],
-            lengths=[p[1].get("height", 0) for p in parts], rgbaColors=[p[4] for p in parts],
-            visualFramePositions=[p[2] for p in parts], visualFrameOrientations=[p[3] for p in parts])
+            lengths=[p[1].get("height", 0) for p in parts],
+            rgbaColors=[p[4] for p in parts],
+            visualFramePositions=[p[2] for p in parts],
+            visualFrameOrientations=[p[3] for p in parts],
+        )
         # PyBullet reports a base's pose at its inertial frame, so the centre of mass is kept at the handle
         # centre (the object frame); the battery base still supports it.
         body = c.createMultiBody(MASS, col, vis, basePosition=[0.45, 0, HANDLE_CENTRE_Z])
