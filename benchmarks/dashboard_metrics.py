@@ -32,13 +32,12 @@ def main() -> None:
     os.environ.update(DEXLAB_DATABASE_URL=f"sqlite:///{tmp}/bench.sqlite", DEXLAB_DATA_DIR=str(tmp / "data"),
                       DEXLAB_BROKER_URL=f"sqla+sqlite:///{tmp}/broker.sqlite", DEXLAB_SECRET_KEY="bench")
     from fastapi.testclient import TestClient
-    from sqlalchemy import insert
-
     from backend.api.main import create_app
     from backend.db import migrate
     from backend.db.engine import session_scope
-    from backend.db.models import Metric, Run, Scope
+    from backend.db.models import Run, Scope
     from backend.security import create_token
+    from backend.store.metrics import write_points
 
     migrate.upgrade()
     per_key = args.points // args.keys
@@ -54,7 +53,7 @@ def main() -> None:
         for k in range(args.keys):
             key = "charts/episodic_return" if k == 0 else f"losses/term_{k}"
             for start in range(0, per_key, 100_000):
-                session.execute(insert(Metric), [
+                write_points(session, [
                     {"run_id": run_id, "key": key, "step": i, "wall_time": 1.7e9 + i * 0.01,
                      "value": 800 * (1 - math.exp(-i / (per_key / 5))) + rng.gauss(0, 30)}
                     for i in range(start, min(start + 100_000, per_key))])
@@ -89,7 +88,7 @@ def main() -> None:
     cold_s = time.perf_counter() - start
     page_s, page_points = timed(page_open)
     raw_s, raw_points = timed(raw_fetch)
-    print(f"run page open, first (cold, bucketing in SQL): {cold_s * 1000:.0f} ms")
+    print(f"run page open, first (cold, merged from rollups): {cold_s * 1000:.0f} ms")
     print(f"run page open, again (series unchanged, cached): median {page_s * 1000:.0f} ms, "
           f"{page_points:,} points returned")
     print(f"raw full fetch (CSV of every point): median {raw_s * 1000:.0f} ms, {raw_points:,} points returned")

@@ -78,14 +78,16 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
         task = asyncio.create_task(reader())
         period, start = 1.0 / rate, time.perf_counter() + (k % 10) * 0.001
         n = int(seconds * rate)
-        frame = {"type": "hand_frame", "seq": 0, "t_client_ns": 0, "hands": hands}
+        # The constant part of every frame is packed once; seq and t_client_ns are appended per frame.
+        prefix = b"\x84" + msgpack.packb("type") + msgpack.packb("hand_frame") + msgpack.packb("hands") \
+            + msgpack.packb(hands) + msgpack.packb("seq")
+        t_key = msgpack.packb("t_client_ns")
         for seq in range(n):
             delay = start + seq * period - time.perf_counter()
             if delay > 0:
                 await asyncio.sleep(delay)
-            frame["seq"], frame["t_client_ns"] = seq, time.time_ns()
             sent_at[seq] = time.perf_counter()
-            await ws.send(msgpack.packb(frame))
+            await ws.send(prefix + msgpack.packb(seq) + t_key + msgpack.packb(time.time_ns()))
         await ws.send(msgpack.packb({"type": "end_episode"}))
         await asyncio.wait_for(done.wait(), 30)
         task.cancel()

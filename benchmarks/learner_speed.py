@@ -28,8 +28,11 @@ def _ours(algo: str, batch: int, fill: int, device, hidden: list[int]):
     from worker.learn.config import config_object, resolve_config
     from worker.learn.sac import SAC
 
-    overrides = {"batch_size": batch, "hidden_sizes": hidden, "cl_batch_size": batch} if algo == "cl-sac" else {
-        "batch_size": batch, "hidden_sizes": hidden}
+    overrides = (
+        {"batch_size": batch, "hidden_sizes": hidden, "expert_batch_size": batch}
+        if algo == "cl-sac"
+        else {"batch_size": batch, "hidden_sizes": hidden}
+    )
     cfg = config_object(resolve_config(algo, "paper", overrides))
     agent = (CLSAC if algo == "cl-sac" else SAC)(cfg, OBS_DIM, ACT_DIM, device)
     rng = np.random.default_rng(0)
@@ -50,8 +53,13 @@ def _ours(algo: str, batch: int, fill: int, device, hidden: list[int]):
 
 def _random_transitions(rng, n: int):
     obs = rng.normal(size=(n, OBS_DIM)).astype(np.float32)
-    return (obs, rng.uniform(-1, 1, (n, ACT_DIM)).astype(np.float32), rng.normal(size=n).astype(np.float32),
-            rng.normal(size=(n, OBS_DIM)).astype(np.float32), (rng.random(n) < 0.01).astype(np.float32))
+    return (
+        obs,
+        rng.uniform(-1, 1, (n, ACT_DIM)).astype(np.float32),
+        rng.normal(size=n).astype(np.float32),
+        rng.normal(size=(n, OBS_DIM)).astype(np.float32),
+        (rng.random(n) < 0.01).astype(np.float32),
+    )
 
 
 def _sb3(batch: int, fill: int, device, hidden: list[int]):
@@ -64,13 +72,26 @@ def _sb3(batch: int, fill: int, device, hidden: list[int]):
         observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32)
         action_space = gym.spaces.Box(-1.0, 1.0, (ACT_DIM,), np.float32)
 
-    model = SAC("MlpPolicy", Dummy(), learning_rate=7.3e-4, buffer_size=fill, batch_size=batch, tau=0.005,
-                gamma=0.98, ent_coef="auto", learning_starts=0, policy_kwargs={"net_arch": hidden},
-                device=device, seed=0)
+    model = SAC(
+        "MlpPolicy",
+        Dummy(),
+        learning_rate=7.3e-4,
+        buffer_size=fill,
+        batch_size=batch,
+        tau=0.005,
+        gamma=0.98,
+        ent_coef="auto",
+        learning_starts=0,
+        policy_kwargs={"net_arch": hidden},
+        device=device,
+        seed=0,
+    )
     model.set_logger(configure(None, []))
     obs, act, rew, nxt, done = _random_transitions(np.random.default_rng(0), fill)
     for i in range(fill):
-        model.replay_buffer.add(obs[i:i + 1], nxt[i:i + 1], act[i:i + 1], rew[i:i + 1], done[i:i + 1], [{}])
+        model.replay_buffer.add(
+            obs[i : i + 1], nxt[i : i + 1], act[i : i + 1], rew[i : i + 1], done[i : i + 1], [{}]
+        )
 
     def run(n: int) -> None:
         model.train(gradient_steps=n, batch_size=batch)
@@ -101,8 +122,10 @@ def main(argv: list[str] | None = None) -> int:
     device = pick_device(args.device)
     rows = []
     for batch in args.batch_size:
-        learners = {"dexlab SAC": _ours("sac", batch, args.fill, device, args.hidden),
-                    "SB3 SAC": _sb3(batch, args.fill, device, args.hidden)}
+        learners = {
+            "dexlab SAC": _ours("sac", batch, args.fill, device, args.hidden),
+            "SB3 SAC": _sb3(batch, args.fill, device, args.hidden),
+        }
         if not args.no_cl:
             learners["dexlab CL-SAC"] = _ours("cl-sac", batch, args.fill, device, args.hidden)
         for run in learners.values():
@@ -114,17 +137,35 @@ def main(argv: list[str] | None = None) -> int:
                 run(args.updates)
                 rates[name].append(args.updates / (time.perf_counter() - t))
         med = {name: statistics.median(r) for name, r in rates.items()}
-        rows.append({"batch_size": batch, "updates_per_s": med, "all_rounds": rates,
-                     "ratio_sac_vs_sb3": med["dexlab SAC"] / med["SB3 SAC"]})
-    print(f"device={device} threads={torch.get_num_threads()} hidden={args.hidden} updates/round={args.updates} "
-          f"rounds={args.rounds} torch={torch.__version__}")
+        rows.append(
+            {
+                "batch_size": batch,
+                "updates_per_s": med,
+                "all_rounds": rates,
+                "ratio_sac_vs_sb3": med["dexlab SAC"] / med["SB3 SAC"],
+            }
+        )
+    print(
+        f"device={device} threads={torch.get_num_threads()} hidden={args.hidden} "
+        f"updates/round={args.updates} "
+        f"rounds={args.rounds} torch={torch.__version__}"
+    )
     names = list(rows[0]["updates_per_s"])
     print(f"{'batch':>6} | " + " | ".join(f"{n:>14}" for n in names) + " | ratio dexlab/SB3")
     for row in rows:
         cells = " | ".join(f"{row['updates_per_s'][n]:>10.1f} u/s" for n in names)
         print(f"{row['batch_size']:>6} | {cells} | {row['ratio_sac_vs_sb3']:.2f}x")
-    print(json.dumps({"benchmark": "learner_speed", "device": str(device), "threads": torch.get_num_threads(),
-                      "hidden": args.hidden, "rows": rows}))
+    print(
+        json.dumps(
+            {
+                "benchmark": "learner_speed",
+                "device": str(device),
+                "threads": torch.get_num_threads(),
+                "hidden": args.hidden,
+                "rows": rows,
+            }
+        )
+    )
     return 0
 
 

@@ -18,6 +18,12 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz], axis=-1)
 
 
+def left_mul_matrix(a: np.ndarray) -> np.ndarray:
+    """4x4 L(a) with a * b == L(a) @ b for xyzw quaternions (one matmul for many b)."""
+    x, y, z, w = a
+    return np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])
+
+
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) xyzw -> (..., 3, 3)."""
     x, y, z, w = np.moveaxis(q / np.linalg.norm(q, axis=-1, keepdims=True), -1, 0)
@@ -66,11 +72,14 @@ class Calibration:
     def as_pose(self) -> dict[str, list[float]]:
         return {"p": self.translation.tolist(), "q": matrix_to_quat(self.rotation).tolist()}
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_left", left_mul_matrix(matrix_to_quat(self.rotation)).T)
+
     def apply(self, rows: np.ndarray) -> np.ndarray:
         """Rows (..., 8) from the headset world to the robot base (joint-local axes keep OpenXR meaning)."""
         out = rows.copy()
         out[..., :3] = rows[..., :3] @ self.rotation.T + self.translation
-        out[..., 3:7] = quat_mul(np.broadcast_to(matrix_to_quat(self.rotation), rows[..., 3:7].shape), rows[..., 3:7])
+        out[..., 3:7] = rows[..., 3:7] @ self._left
         return out
 
     def inverse(self) -> Calibration:

@@ -12,7 +12,7 @@ import numpy as np
 from backend.db.base import utcnow
 from gateway.connection import Connection, Episode
 from gateway.errors import CLOSE_POLICY, CLOSE_UNSUPPORTED, ProtocolError
-from gateway.frames import Calibration, to_base
+from gateway.frames import Calibration
 from gateway.joints import ORIENTATION_VALID, POSITION_VALID, to_openxr26
 from gateway.protocol import (ACK_EVERY, HEARTBEAT_TIMEOUT_S, MAX_FRAME_AGE_S, MAX_MESSAGE_BYTES, MAX_POSITION_M,
                               PROTOCOL_VERSION, QUAT_NORM_TOLERANCE, Calibrate, Clutch, EndEpisode, HandFrame,
@@ -42,6 +42,8 @@ async def handle_hello(conn: Connection, msg: Hello) -> None:
 
 
 async def handle_calibrate(conn: Connection, msg: Calibrate) -> None:
+    if conn.episode is not None:
+        raise ProtocolError("episode_active", "calibrate between episodes, not during one")
     device = conn.hello.device
     if msg.transform is not None:
         _check_pose(np.array([*msg.transform.p, *msg.transform.q]), None)
@@ -64,7 +66,7 @@ async def handle_start_episode(conn: Connection, msg: StartEpisode) -> None:
     seed = msg.seed if msg.seed is not None else random.randrange(2**31)
     hello = conn.hello
     recorder = EpisodeRecorder(dataset=msg.dataset, task=msg.task, notes=msg.notes, operator=conn.operator,
-                               started_at=utcnow(),
+                               started_at=utcnow(), frame=hello.frame, calibration=conn.calibration,
                                meta={"session_id": conn.session_id, "device": hello.device,
                                      "joint_set": hello.joint_set, "client_frame": hello.frame,
                                      "hand_frame": "robot_base", "rate_hz": hello.rate_hz,
@@ -91,12 +93,14 @@ def _check_pose(rows: np.ndarray, seq: int | None, flags: np.ndarray | None = No
     if not np.isfinite(rows).all():
         raise ProtocolError("non_finite", "NaN or infinite value in a pose", seq=seq)
     rows = rows.reshape(-1, rows.shape[-1])
-    pos_ok = np.ones(len(rows), bool) if flags is None else (flags & POSITION_VALID) != 0
-    rot_ok = np.ones(len(rows), bool) if flags is None else (flags & ORIENTATION_VALID) != 0
-    norms = np.linalg.norm(rows[:, 3:7], axis=1)
-    if (np.abs(norms - 1.0)[rot_ok] > QUAT_NORM_TOLERANCE).any():
+    norms = np.sqrt(np.einsum("ij,ij->i", rows[:, 3:7], rows[:, 3:7]))
+    bad_q, bad_p = np.abs(norms - 1.0) > QUAT_NORM_TOLERANCE, np.abs(rows[:, :3]).max(axis=1) > MAX_POSITION_M
+    if flags is not None:
+        bad_q &= (flags & ORIENTATION_VALID) != 0
+        bad_p &= (flags & POSITION_VALID) != 0
+    if bad_q.any():
         raise ProtocolError("bad_quaternion", "a quaternion is more than 1% off unit length", seq=seq)
-    if (np.abs(rows[:, :3])[pos_ok] > MAX_POSITION_M).any():
+    if bad_p.any():
         raise ProtocolError("out_of_range", f"a position is more than {MAX_POSITION_M} m from the origin", seq=seq)
 
 
@@ -107,17 +111,14 @@ async def handle_hand_frame(conn: Connection, msg: HandFrame) -> None:
     if seq < conn.last_seq:
         raise ProtocolError("out_of_order", f"frame {seq} arrived after {conn.last_seq}; ignored", seq=seq)
     hello, t_server = conn.hello, conn.clock()
-    hands: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for side, hand in msg.hands.items():
-        rows, flags = to_openxr26(hello.joint_set, hand.joints, seq)
-        _check_pose(rows[:, :7], seq, flags)
-        rows[:, 3:7] /= np.linalg.norm(rows[:, 3:7], axis=1, keepdims=True)
-        hands[side] = (to_base(hello.frame, rows, conn.calibration), flags)
+    hands = {side: to_openxr26(hello.joint_set, hand["joints"], seq) for side, hand in msg.hands.items()}
+    if hands:
+        both = [h for h in hands.values()]
+        _check_pose(np.concatenate([r for r, _ in both])[:, :7], seq, np.concatenate([f for _, f in both]))
     head = None
     if msg.head is not None:
-        head = np.array([*msg.head.p, *msg.head.q])
-        _check_pose(head[None], seq)
-        head = to_base(hello.frame, np.concatenate([head, [0.0]])[None], conn.calibration)[0, :7]
+        head = np.array([*msg.head.p, *msg.head.q, 0.0])
+        _check_pose(head[None, :7], seq)
     stale = conn.sync.age_s(msg.t_client_ns, t_server) > MAX_FRAME_AGE_S
     conn.last_seq = seq
     episode = conn.episode
@@ -129,7 +130,7 @@ async def handle_hand_frame(conn: Connection, msg: HandFrame) -> None:
         conn.emit({"type": "ack", "last_seq": seq, "t_server_ns": t_server})
     if episode is not None and episode.robot is not None:
         control = hands.get(CONTROL_HAND)
-        fresh = None if stale or control is None else FreshFrame(control[0], control[1], t_server)
+        fresh = None if stale or control is None else FreshFrame(*control, t_server, hello.frame, conn.calibration)
         await episode.robot.offer(fresh)
 
 

@@ -133,6 +133,7 @@ class _Operator:
         self.done, self.success = state["done"], bool(state["events"]["success"])
 
     def joints(self, now: float) -> list[dict[str, Any]]:
+        """The hand for the expert's current target; `now` (s of stream time) drives tracking-loss bursts."""
         target = self.expert.wrist_target()
         pos, quat = ee_to_palm_joint(target.position, target.quaternion_xyzw)
         pos = pos + np.array([self.rng.gauss(0, self.opts.faults.tremor_m) for _ in range(3)])
@@ -158,6 +159,7 @@ class Headset:
         self.rng = random.Random(opts.seed)
         self.summary = Summary()
         self.seq = 0
+        self.frame_dt = 1.0 / opts.rate_hz
 
     def _frame(self, joints: list[dict[str, Any]]) -> dict[str, Any]:
         self.seq += 1
@@ -167,7 +169,7 @@ class Headset:
     async def _send_frame(self, client: _Client, op: _Operator, pending: list[dict[str, Any]]) -> int:
         """Send the next frame through the fault model (drop, reorder, jitter); returns frames sent."""
         f = self.opts.faults
-        frame = self._frame(op.joints(time.monotonic()))
+        frame = self._frame(op.joints(self.seq * self.frame_dt))  # fault timeline in stream time
         if self.rng.random() < f.drop:
             return 0
         if not pending and self.rng.random() < f.reorder:
@@ -207,6 +209,7 @@ class Headset:
         await client.send({"type": "start_episode", "dataset": o.dataset, "task": o.task, "seed": seed,
                            "notes": "sim-headset", "control": "lockstep" if o.fast else "realtime"})
         started = await client.expect("episode_started")
+        self.frame_dt = 1.0 / (started["control_hz"] if o.fast else o.rate_hz)  # lock-step: one frame per step
         op = await asyncio.to_thread(_Operator, o.task, started["seed"], o, self.rng)
         try:
             await client.send({"type": "clutch", "engaged": True})

@@ -39,8 +39,8 @@ def to_openxr26(joint_set: str, joints: Sequence[Joint], seq: int | None = None)
     if len(joints) != count:
         raise ProtocolError("joint_count", f"joint set {joint_set} has {count} joints, frame has {len(joints)}",
                             seq=seq)
-    src = np.array([(*j.p, *j.q, j.r) for j in joints], dtype=np.float64)
-    src_flags = np.array([j.flags for j in joints], dtype=np.int64)
+    src = np.array([(*j["p"], *j["q"], j.get("r", 0.0)) for j in joints], dtype=np.float64)
+    src_flags = np.array([j.get("flags", 15) for j in joints], dtype=np.int64)
     if index[0] >= 0:
         return src[index], src_flags[index]
     rows = np.empty((NUM_JOINTS, 8))

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
+from typing_extensions import NotRequired, TypedDict
+
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
 PROTOCOL_VERSION = "1.0"
@@ -36,16 +38,21 @@ class Pose(_Msg):
     q: tuple[float, float, float, float]
 
 
-class Joint(_Msg):
-    """One tracked hand joint in the declared frame; `flags` are XrSpaceLocationFlags (default: all valid)."""
+class Joint(TypedDict):
+    """One tracked hand joint in the declared frame; `flags` are XrSpaceLocationFlags (default 15: all valid).
 
+    A TypedDict rather than a model: 52 joints per frame at 90 Hz x 50 headsets makes this the hot path.
+    """
+
+    __pydantic_config__ = ConfigDict(extra="forbid")  # type: ignore[misc]
     p: tuple[float, float, float]
     q: tuple[float, float, float, float]
-    r: float = 0.0
-    flags: int = Field(default=15, ge=0, le=15)
+    r: NotRequired[float]
+    flags: NotRequired[Annotated[int, Field(ge=0, le=15)]]
 
 
-class Hand(_Msg):
+class Hand(TypedDict):
+    __pydantic_config__ = ConfigDict(extra="forbid")  # type: ignore[misc]
     joints: list[Joint]
 
 

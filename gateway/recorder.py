@@ -8,9 +8,35 @@ from typing import Any
 
 import numpy as np
 
+from gateway.frames import Calibration, to_base
 from gateway.joints import NUM_JOINTS
 
 SIDES = ("left", "right")
+
+
+class _Column:
+    """A growable preallocated array: appending keeps no per-frame Python objects (no GC pressure)."""
+
+    def __init__(self, shape: tuple[int, ...], dtype: type, capacity: int = 1024) -> None:
+        self.data, self.n = np.zeros((capacity, *shape), dtype=dtype), 0
+
+    def append(self, value: object) -> None:
+        if self.n == len(self.data):
+            self.data = np.concatenate([self.data, np.zeros_like(self.data)])
+        self.data[self.n] = value
+        self.n += 1
+
+    def array(self) -> np.ndarray:
+        return self.data[: self.n].copy()
+
+
+_SCALARS = ("seq", "t_client_ns", "t_server_ns", "stale", "head_present", "left_present", "right_present")
+
+
+def _frame_columns() -> dict[str, _Column]:
+    """Per frame: one int64 row of scalars, both hands' raw rows and flags, the head pose."""
+    return {"scalars": _Column((len(_SCALARS),), np.int64), "joints": _Column((2, NUM_JOINTS, 8), np.float64),
+            "flags": _Column((2, NUM_JOINTS), np.int32), "head": _Column((8,), np.float64)}
 
 
 @dataclass
@@ -24,16 +50,15 @@ class EpisodeRecorder:
     meta: dict[str, Any] = field(default_factory=dict)
     label: str = "unlabelled"
     started_at: datetime | None = None
-    _frames: dict[str, list] = field(default_factory=lambda: {k: [] for k in (
-        "seq", "t_client_ns", "t_server_ns", "stale", "head", "head_present")})
-    _hands: dict[str, dict[str, list]] = field(default_factory=lambda: {
-        s: {"joints": [], "flags": [], "present": []} for s in SIDES})
-    _steps: dict[str, list] = field(default_factory=dict)
     sim_success: bool | None = None
+    frame: str = "openxr"
+    calibration: Calibration = field(default_factory=Calibration.default)
+    _frames: dict[str, _Column] = field(default_factory=_frame_columns)
+    _steps: dict[str, list] = field(default_factory=dict)
 
     @property
     def num_frames(self) -> int:
-        return len(self._frames["seq"])
+        return self._frames["scalars"].n
 
     @property
     def num_steps(self) -> int:
@@ -41,20 +66,18 @@ class EpisodeRecorder:
 
     def add_frame(self, seq: int, t_client_ns: int, t_server_ns: int, hands: dict[str, tuple[np.ndarray, np.ndarray]],
                   head: np.ndarray | None, stale: bool) -> None:
-        """Record one validated hand frame (rows already canonical and in the base frame)."""
+        """Record one validated frame: canonical-order rows in the client frame (converted once, at save)."""
         f = self._frames
-        f["seq"].append(seq)
-        f["t_client_ns"].append(t_client_ns)
-        f["t_server_ns"].append(t_server_ns)
-        f["stale"].append(stale)
-        f["head"].append(head if head is not None else np.zeros(7))
-        f["head_present"].append(head is not None)
-        for side in SIDES:
-            rows, flags = hands.get(side, (None, None))
-            h = self._hands[side]
-            h["present"].append(rows is not None)
-            h["joints"].append(rows if rows is not None else np.zeros((NUM_JOINTS, 8)))
-            h["flags"].append(flags if flags is not None else np.zeros(NUM_JOINTS, dtype=np.int64))
+        left, right = hands.get("left"), hands.get("right")
+        f["scalars"].append((seq, t_client_ns, t_server_ns, stale, head is not None, left is not None,
+                             right is not None))
+        j, fl = f["joints"], f["flags"]
+        j.append(0.0)
+        fl.append(0)
+        for k, hand in enumerate((left, right)):
+            if hand is not None:
+                j.data[j.n - 1, k], fl.data[fl.n - 1, k] = hand
+        f["head"].append(0.0 if head is None else head)
 
     def add_step(self, *, state: np.ndarray, action: np.ndarray, reward: float, done: bool,
                  info: dict[str, Any], t_server_ns: int, timestamp: float, extra_events: dict[str, bool]) -> None:
@@ -83,19 +106,25 @@ class EpisodeRecorder:
             dtype = dtypes.get(key, bool if key.startswith(("event.", "next.d", "next.s")) else np.float32)
             out[key] = np.asarray(values, dtype=dtype)
         f = self._frames
-        n = self.num_frames
-        out["hand.seq"] = np.asarray(f["seq"], dtype=np.int64)
-        out["hand.t_client_ns"] = np.asarray(f["t_client_ns"], dtype=np.int64)
-        out["hand.t_server_ns"] = np.asarray(f["t_server_ns"], dtype=np.int64)
-        out["hand.stale"] = np.asarray(f["stale"], dtype=bool)
-        if any(f["head_present"]):
-            out["hand.head"] = np.asarray(f["head"], dtype=np.float32).reshape(n, 7)
-            out["hand.head_present"] = np.asarray(f["head_present"], dtype=bool)
-        for side, h in self._hands.items():
-            out[f"hand.{side}.joints"] = np.asarray(h["joints"], dtype=np.float32).reshape(n, NUM_JOINTS, 8)
-            out[f"hand.{side}.flags"] = np.asarray(h["flags"], dtype=np.int32).reshape(n, NUM_JOINTS)
-            out[f"hand.{side}.present"] = np.asarray(h["present"], dtype=bool)
-        return out
+        scalars = f["scalars"].array()
+        frames = {f"hand.{name}": scalars[:, i] for i, name in enumerate(_SCALARS[:3])}
+        frames["hand.stale"] = scalars[:, 3].astype(bool)
+        joints = to_base(self.frame, f["joints"].array(), self.calibration)
+        flags = f["flags"].array()
+        for k, side in enumerate(SIDES):
+            present = scalars[:, 5 + k].astype(bool)
+            rows = joints[:, k]
+            rows[:, :, 3:7] /= np.maximum(np.linalg.norm(rows[:, :, 3:7], axis=-1, keepdims=True), 1e-12)
+            rows[~present] = 0.0
+            frames[f"hand.{side}.joints"] = rows.astype(np.float32)
+            frames[f"hand.{side}.flags"] = flags[:, k]
+            frames[f"hand.{side}.present"] = present
+        if scalars[:, 4].any():
+            head = to_base(self.frame, f["head"].array(), self.calibration)[:, :7]
+            head[:, 3:7] /= np.maximum(np.linalg.norm(head[:, 3:7], axis=-1, keepdims=True), 1e-12)
+            frames["hand.head"] = head.astype(np.float32)
+            frames["hand.head_present"] = scalars[:, 4].astype(bool)
+        return {**out, **frames}
 
     def save(self, status: str) -> tuple[int, int, int]:
         """Commit the episode in one transaction; returns (episode id, steps, hand frames).

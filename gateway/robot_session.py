@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from gateway.frames import Calibration, to_base
 from gateway.joints import PALM, TRACKED, WRIST
 from gateway.protocol import HEARTBEAT_TIMEOUT_S
 from gateway.recorder import EpisodeRecorder
@@ -22,11 +23,17 @@ from gateway.retarget import Retargeter, hand_command
 
 @dataclass(frozen=True)
 class FreshFrame:
-    """The control hand of the newest non-stale frame, in the base frame."""
+    """The control hand of the newest non-stale frame: canonical rows in the client frame."""
 
     rows: np.ndarray
     flags: np.ndarray
     t_server_ns: int
+    frame: str = "openxr"
+    calibration: Calibration = Calibration.default()
+
+    def base_rows(self) -> np.ndarray:
+        """The rows in the robot base frame (converted only for the frame that drives a step)."""
+        return to_base(self.frame, self.rows, self.calibration)
 
 
 class RobotSession:
@@ -94,7 +101,7 @@ class RobotSession:
             if self.done:
                 return
             hold = self._hold_reason(now_ns)
-            action = self.retargeter.hold_action() if hold else self.retargeter.action(hand_command(self.latest.rows))
+            action = self.retargeter.hold_action() if hold else self.retargeter.action(hand_command(self.latest.base_rows()))
             state = self.obs
             obs, reward, terminated, truncated, info = await asyncio.to_thread(self.env.step, action)
             t_ns = self.clock()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import gc
 import signal
 
 from websockets.asyncio.server import ServerConnection, serve
@@ -90,6 +91,8 @@ def run(host: str, port: int) -> int:
     from backend.config import get_settings
 
     calibrations = CalibrationStore(get_settings().data_dir / "calibrations.json")
+
+    gc.freeze()  # startup objects (settings, models, numpy) are never scanned again by the collector
 
     async def main() -> None:
         stop = asyncio.Event()

@@ -2,9 +2,10 @@
 
 A series of N raw points is cut into `max_points` equal step ranges; each bucket answers its first step
 and wall time, its mean, and its exact min and max, so spikes survive downsampling (MLflow's sampling
-hides them). The GROUP BY runs inside the database over the (run_id, key, step) index, so a
-1,000,000-point series answers with a few thousand numbers instead of a million rows; the result is
-cached in-process until the series grows.
+hides them). A whole long series is merged from its per-block rollups (`metric_rollups`, about one row
+per 1,024 steps, written with the points), so a 1,000,000-point curve reads about a thousand rows; a
+zoomed range is bucketed in SQL over the (run_id, key, step) index. Results are cached in-process
+until the series grows.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from collections.abc import Iterator
 from sqlalchemy import func, select, text
 from sqlalchemy.orm import Session
 
-from backend.db.models import Metric
+from backend.db.models import Metric, MetricRollup
 from backend.schemas.metrics import MetricKey, MetricSeries
 
 # Points are insert-only, so a bucketed series stays valid while its (count, last step) do not change.
@@ -75,12 +76,11 @@ def metric_series(session: Session, run_id: int, key: str, *, max_points: int,
         if cache_key in _CACHE:
             _CACHE.move_to_end(cache_key)
             return _CACHE[cache_key]
-    bucket = ((Metric.step - lo) * max_points // (hi - lo + 1)).label("bucket")
-    rows = session.execute(
-        select(func.min(Metric.step), func.min(Metric.wall_time), func.avg(Metric.value),
-               func.min(Metric.value), func.max(Metric.value))
-        .where(*where).group_by(bucket).order_by(bucket)
-    ).all()
+    rows = None
+    if step_min is None and step_max is None:
+        rows = _buckets_from_rollups(session, run_id, key, max_points)
+    if rows is None:
+        rows = _buckets_from_points(session, where, lo, hi, max_points)
     series = MetricSeries(key=key, total=total, downsampled=True, step=[r[0] for r in rows],
                           wall_time=[r[1] for r in rows], value=[float(r[2]) for r in rows],
                           min=[r[3] for r in rows], max=[r[4] for r in rows])
@@ -89,6 +89,39 @@ def metric_series(session: Session, run_id: int, key: str, *, max_points: int,
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
     return series
+
+
+def _buckets_from_rollups(session: Session, run_id: int, key: str, max_points: int) -> list[tuple] | None:
+    """Buckets merged from per-block rollups, or None when the blocks are too coarse for `max_points`."""
+    blocks = session.execute(
+        select(MetricRollup.block, MetricRollup.first_step, MetricRollup.first_wall_time, MetricRollup.count,
+               MetricRollup.total, MetricRollup.min_value, MetricRollup.max_value)
+        .where(MetricRollup.run_id == run_id, MetricRollup.key == key).order_by(MetricRollup.block)
+    ).all()
+    if len(blocks) < max_points // 2:
+        return None
+    first, span = blocks[0][0], blocks[-1][0] - blocks[0][0] + 1
+    merged: dict[int, list] = {}
+    for block, step, wall, count, total, vmin, vmax in blocks:
+        bucket = (block - first) * max_points // span
+        agg = merged.get(bucket)
+        if agg is None:
+            merged[bucket] = [step, wall, total, count, vmin, vmax]
+        else:
+            agg[2] += total
+            agg[3] += count
+            agg[4], agg[5] = min(agg[4], vmin), max(agg[5], vmax)
+    return [(a[0], a[1], a[2] / a[3], a[4], a[5]) for _, a in sorted(merged.items())]
+
+
+def _buckets_from_points(session: Session, where: list, lo: int, hi: int, max_points: int) -> list[tuple]:
+    """Buckets computed over the raw points (zoomed ranges, or series too short for rollups)."""
+    bucket = ((Metric.step - lo) * max_points // (hi - lo + 1)).label("bucket")
+    return session.execute(
+        select(func.min(Metric.step), func.min(Metric.wall_time), func.avg(Metric.value),
+               func.min(Metric.value), func.max(Metric.value))
+        .where(*where).group_by(bucket).order_by(bucket)
+    ).all()
 
 
 def iter_metrics_csv(session: Session, run_id: int, keys: list[str] | None, batch: int = 20_000

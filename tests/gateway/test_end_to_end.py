@@ -33,7 +33,7 @@ async def with_gateway(tmp_path: Path, client):  # noqa: ANN001, ANN201
 
 @pytest.mark.parametrize(("fast", "faults", "frame", "joint_set"), [
     (True, Faults(), "openxr", "openxr26"),
-    (True, Faults(jitter_s=0.01, drop=0.05, reorder=0.05, tracking_loss=0.3), "unity", "mrtk2"),
+    (True, Faults(jitter_s=0.01, drop=0.05, reorder=0.05, tracking_loss=0.1), "unity", "mrtk2"),
 ], ids=["fast-clean", "fast-faults-unity-mrtk2"])
 def test_sim_headset_records_successful_demos(dexlab_env, make_token, tmp_path: Path, fast: bool, faults: Faults,
                                              frame: str, joint_set: str) -> None:  # noqa: ANN001

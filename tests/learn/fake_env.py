@@ -32,10 +32,20 @@ class FakeGraspEnv(gym.Env):
         success = dist < 0.05
         collision = bool(np.abs(self.state[:8]).max() > 2.0)
         contact = dist < 0.2 and not success
-        terms = {"reward/dist": -dist, "reward/smooth": before - dist, "reward/succ": 10.0 * success,
-                 "reward/pose": 0.0}
+        terms = {
+            "reward/dist": -dist,
+            "reward/smooth": before - dist,
+            "reward/succ": 10.0 * success,
+            "reward/pose": 0.0,
+        }
         reward = sum(terms.values())
-        info = {**terms, "success": success, "is_success": success, "collision": collision, "contact": contact}
+        info = {
+            **terms,
+            "success": success,
+            "is_success": success,
+            "collision": collision,
+            "contact": contact,
+        }
         return self.state.copy(), float(reward), bool(success), self.t >= self.max_steps, info
 
 
@@ -58,6 +68,12 @@ def expert_episodes(n: int = 3, seed: int = 0) -> list[dict[str, np.ndarray]]:
             done = term or trunc
             rewards.append(r)
             dones.append(done)
-        out.append({"observation.state": np.array(states, np.float32), "action": np.array(actions, np.float32),
-                    "next.reward": np.array(rewards, np.float32), "next.done": np.array(dones, bool)})
+        out.append(
+            {
+                "observation.state": np.array(states, np.float32),
+                "action": np.array(actions, np.float32),
+                "next.reward": np.array(rewards, np.float32),
+                "next.done": np.array(dones, bool),
+            }
+        )
     return out

@@ -10,8 +10,14 @@ PER_ALGO = {
     "bc": {"bc_updates": 200, "eval_every": 100, "checkpoint_every": 100},
     "sac": {"learning_starts": 50},
     "bc-sac": {"bc_updates": 50, "critic_warmup_updates": 20, "learning_starts": 50},
-    "cl-sac": {"bc_updates": 50, "critic_warmup_updates": 20, "learning_starts": 50, "cl_batch_size": 32,
-               "cl_hidden_sizes": [32, 32], "cl_dim": 16},
+    "cl-sac": {
+        "bc_updates": 50,
+        "critic_warmup_updates": 20,
+        "learning_starts": 50,
+        "expert_batch_size": 32,
+        "cl_hidden_sizes": [32, 32],
+        "cl_dim": 16,
+    },
     "awac": {"offline_updates": 50, "learning_starts": 50},
     "ppo": {"n_steps": 64, "n_epochs": 2},
 }
@@ -45,11 +51,26 @@ def demos() -> Demonstrations:
 
 
 def train(algo: str, tmp: pathlib.Path, hooks=None, **overrides):
-    config = {**TINY, "total_env_steps": 300, "eval_every": 150, "checkpoint_every": 100, **PER_ALGO[algo],
-              **overrides}
+    config = {
+        **TINY,
+        "total_env_steps": 300,
+        "eval_every": 150,
+        "checkpoint_every": 100,
+        **PER_ALGO[algo],
+        **overrides,
+    }
     if algo == "bc":
         config["total_env_steps"] = 0
     hooks = hooks or RecordingHooks()
-    result = run_training(algo=algo, task="fake", config=config, seed=3, demos=demos(), hooks=hooks,
-                          checkpoint_dir=tmp, device="cpu", env_factory=lambda seed: FakeGraspEnv())
+    result = run_training(
+        algo=algo,
+        task="fake",
+        config=config,
+        seed=3,
+        demos=demos(),
+        hooks=hooks,
+        checkpoint_dir=tmp,
+        device="cpu",
+        env_factory=lambda seed: FakeGraspEnv(),
+    )
     return result, hooks

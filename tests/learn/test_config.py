@@ -22,13 +22,20 @@ def test_every_algorithm_resolves_with_budget_and_schedule_fields(algo, preset):
 
 def test_paper_preset_follows_table_two():
     cfg = resolve_config("cl-sac", "paper")
-    assert (cfg["gamma"], cfg["lr"], cfg["batch_size"], cfg["hidden_sizes"]) == (0.98, 7.3e-4, 512, [256, 256])
+    assert (cfg["gamma"], cfg["lr"], cfg["batch_size"], cfg["hidden_sizes"]) == (
+        0.98,
+        7.3e-4,
+        512,
+        [256, 256],
+    )
     assert (cfg["buffer_size"], cfg["tau"], cfg["alpha"], cfg["autotune"]) == (300_000, 0.005, 1.0, True)
     assert (cfg["cl_weight"], cfg["cl_temperature"], cfg["cl_dim"]) == (0.5, 0.1, 128)
 
 
 def test_unknown_algorithm_lists_valid_names():
-    with pytest.raises(ValueError, match="Unknown algorithm 'x'. Available: bc, sac, bc-sac, cl-sac, awac, ppo"):
+    with pytest.raises(
+        ValueError, match="Unknown algorithm 'x'. Available: bc, sac, bc-sac, cl-sac, awac, ppo"
+    ):
         resolve_config("x")
 
 
@@ -42,9 +49,18 @@ def test_unknown_field_lists_valid_fields():
         resolve_config("sac", "fast", {"bogus": 1})
 
 
-@pytest.mark.parametrize("field,value", [("batch_size", "256"), ("batch_size", 2.5), ("autotune", 1),
-                                         ("obs_norm", "zscore"), ("hidden_sizes", [64, "a"]), ("gamma", 1.5),
-                                         ("batch_size", 0)])
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("batch_size", "256"),
+        ("batch_size", 2.5),
+        ("autotune", 1),
+        ("obs_norm", "zscore"),
+        ("hidden_sizes", [64, "a"]),
+        ("gamma", 1.5),
+        ("batch_size", 0),
+    ],
+)
 def test_override_values_are_type_and_range_checked(field, value):
     with pytest.raises(ValueError, match=field):
         resolve_config("sac", "fast", {field: value})

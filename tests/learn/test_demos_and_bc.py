@@ -8,9 +8,12 @@ from worker.learn.loops import Normaliser, demo_buffer
 
 
 def _episode(t, done):
-    return {"observation.state": np.arange(t * 20, dtype=np.float32).reshape(t, 20),
-            "action": np.zeros((t, 8), np.float32), "next.reward": np.ones(t, np.float32),
-            "next.done": np.array([False] * (t - 1) + [done])}
+    return {
+        "observation.state": np.arange(t * 20, dtype=np.float32).reshape(t, 20),
+        "action": np.zeros((t, 8), np.float32),
+        "next.reward": np.ones(t, np.float32),
+        "next.done": np.array([False] * (t - 1) + [done]),
+    }
 
 
 def test_from_episode_arrays_builds_next_obs_and_terminals():

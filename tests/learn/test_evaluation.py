@@ -14,16 +14,25 @@ def test_wilson_interval_known_values():
 
 
 def test_convergence_needs_three_consecutive_evaluations():
-    evals = [{"step": s, "wall_s": s / 10, "success_rate": r}
-             for s, r in zip([10, 20, 30, 40, 50, 60], [0.9, 0.5, 0.8, 0.85, 0.9, 0.7], strict=True)]
+    evals = [
+        {"step": s, "wall_s": s / 10, "success_rate": r}
+        for s, r in zip([10, 20, 30, 40, 50, 60], [0.9, 0.5, 0.8, 0.85, 0.9, 0.7], strict=True)
+    ]
     out = convergence(evals, theta=0.8)
     assert out["converged"] and out["step"] == 30 and out["wall_s"] == 3.0 and out["evaluations"] == 3
 
 
 def test_convergence_never_reached_is_censored():
     out = convergence([{"step": 1, "wall_s": 1.0, "success_rate": 0.9}] * 2, theta=0.8)
-    assert out == {"converged": False, "censored": True, "step": None, "wall_s": None, "evaluations": None,
-                   "theta": 0.8, "window": 3}
+    assert out == {
+        "converged": False,
+        "censored": True,
+        "step": None,
+        "wall_s": None,
+        "evaluations": None,
+        "theta": 0.8,
+        "window": 3,
+    }
 
 
 def test_evaluate_counts_events_per_episode_and_is_seeded():
@@ -35,5 +44,12 @@ def test_evaluate_counts_events_per_episode_and_is_seeded():
     assert a.success_rate == 1.0 and a.collision_rate == 0.0
     idle = evaluate(lambda obs: np.zeros(8, np.float32), lambda seed: FakeGraspEnv(), 3, seed=7)
     assert idle.success_rate == 0.0 and idle.mean_length == 100 and idle.success_ci_high < 1.0
-    assert set(a.to_dict()) >= {"mean_reward", "std_reward", "success_rate", "success_ci_low", "success_ci_high",
-                                "collision_rate", "contact_rate"}
+    assert set(a.to_dict()) >= {
+        "mean_reward",
+        "std_reward",
+        "success_rate",
+        "success_ci_low",
+        "success_ci_high",
+        "collision_rate",
+        "contact_rate",
+    }

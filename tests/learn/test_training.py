@@ -18,7 +18,12 @@ def test_every_algorithm_trains_end_to_end_on_the_fake_env(algo, tmp_path):
     merged = {k: v for _, m in hooks.logs for k, v in m.items()}
     assert "eval/success_rate" in merged and "perf/updates_per_s" in merged
     if algo != "bc":
-        assert {"charts/episodic_return", "charts/success_rate", "reward/dist", "perf/env_steps_per_s"} <= set(merged)
+        assert {
+            "charts/episodic_return",
+            "charts/success_rate",
+            "reward/dist",
+            "perf/env_steps_per_s",
+        } <= set(merged)
     if algo in ("sac", "bc-sac", "cl-sac"):
         assert {"losses/qf_loss", "losses/actor_loss", "losses/alpha", "values/q_mean"} <= set(merged)
     if algo == "cl-sac":
@@ -70,21 +75,25 @@ def test_resume_restores_networks_optimisers_and_buffer(tmp_path):
 def test_should_stop_stops_a_long_run_quickly(tmp_path):
     start = time.monotonic()
     hooks = RecordingHooks(stop=lambda: time.monotonic() - start > 1.0)
-    result, _ = train("sac", tmp_path, hooks=hooks, total_env_steps=1_000_000, eval_every=0, checkpoint_every=0)
+    result, _ = train(
+        "sac", tmp_path, hooks=hooks, total_env_steps=1_000_000, eval_every=0, checkpoint_every=0
+    )
     assert result.status == "cancelled"
     assert time.monotonic() - start < 4.0
     assert 0 < result.step < 1_000_000
 
 
 def test_exported_policy_matches_actor_deterministic_action(tmp_path):
+    from worker.learn.nets import SquashedGaussianActor
     from worker.learn.policy import LoadedPolicy, export_policy, sha256
     from worker.learn.runner import TrainingResult  # noqa: F401  (import path used by the worker)
-    from worker.learn.nets import SquashedGaussianActor
 
     torch.manual_seed(0)
     actor = SquashedGaussianActor(20, 8, (32, 32))
     mean, std = np.full(20, 0.5, np.float32), np.full(20, 2.0, np.float32)
-    weights, config = export_policy(actor.mean_layers(), algorithm="sac", output="tanh", normalisation=(mean, std))
+    weights, config = export_policy(
+        actor.mean_layers(), algorithm="sac", output="tanh", normalisation=(mean, std)
+    )
     assert isinstance(weights, bytes) and len(sha256(weights)) == 64
     policy = LoadedPolicy.from_bytes(weights, config)
     obs = np.random.default_rng(0).normal(size=20).astype(np.float32)

@@ -8,13 +8,12 @@ from collections.abc import Mapping
 from types import TracebackType
 
 from sqlalchemy import select, update
-from sqlalchemy.dialects.postgresql import insert as pg_insert
-from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 
 from backend.config import get_settings
 from backend.db.base import utcnow
-from backend.db.engine import get_engine, get_sessionmaker
-from backend.db.models import Metric, Run
+from backend.db.engine import get_sessionmaker
+from backend.db.models import Run
+from backend.store.metrics import write_points
 
 
 class RunCancelled(Exception):
@@ -90,12 +89,9 @@ class ProgressChannel:
         self._last_flush = time.monotonic()
         if not points and not progress:
             return
-        engine = get_engine()
         with get_sessionmaker()() as session:
             if points:
-                insert = pg_insert if engine.dialect.name == "postgresql" else sqlite_insert
-                stmt = insert(Metric).on_conflict_do_nothing(index_elements=["run_id", "key", "step"])
-                session.execute(stmt, points)
+                write_points(session, points)
             if progress:
                 session.execute(update(Run).where(Run.id == self.run_id).values(**progress))
             session.commit()

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import pathlib
 
-from sqlalchemy import delete
-
 from backend.db.engine import get_sessionmaker
-from backend.db.models import Dataset, Evaluation, Metric, Run
+from backend.db.models import Dataset, Evaluation, Run
 from backend.store.episodes import load_training_arrays
+from backend.store.metrics import delete_points_from
 from worker.jobs.artifacts import register_policy, run_dir
 from worker.jobs.progress import ProgressChannel, RunCancelled
 
@@ -25,7 +24,7 @@ class ChannelHooks:
         """Stream metrics; a resumed run first drops points logged after its last checkpoint."""
         if self._first_log and self._resumed:
             with get_sessionmaker()() as session:
-                session.execute(delete(Metric).where(Metric.run_id == self.run.id, Metric.step >= step))
+                delete_points_from(session, self.run.id, step)
                 session.commit()
         self._first_log = False
         self.channel.log_metrics(step, metrics)

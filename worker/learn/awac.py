@@ -23,8 +23,9 @@ class AWAC:
 
     def __init__(self, cfg: AWACConfig, obs_dim: int, act_dim: int, device: torch.device):
         self.cfg, self.device = cfg, device
-        self.actor = SquashedGaussianActor(obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_min,
-                                           cfg.log_std_max).to(device)
+        self.actor = SquashedGaussianActor(
+            obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_min, cfg.log_std_max
+        ).to(device)
         self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden_sizes).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_opt = adam(self.actor.parameters(), cfg.lr)
@@ -34,7 +35,9 @@ class AWAC:
     def act(self, obs: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
         return self.actor.deterministic(obs) if deterministic else self.actor.sample(obs)[0]
 
-    def update(self, batch: Batch, expert: Batch | None = None, update_actor: bool = True) -> dict[str, torch.Tensor]:
+    def update(
+        self, batch: Batch, expert: Batch | None = None, update_actor: bool = True
+    ) -> dict[str, torch.Tensor]:
         with torch.no_grad():
             next_action, _, _ = self.actor.sample(batch.next_obs)
             next_q = self.critic_target(batch.next_obs, next_action).min(0).values
@@ -57,7 +60,9 @@ class AWAC:
             self.actor_opt.zero_grad()
             actor_loss.backward()
             self.actor_opt.step()
-            metrics.update({"losses/actor_loss": actor_loss.detach(), "diag/awac_weight_mean": weights.mean()})
+            metrics.update(
+                {"losses/actor_loss": actor_loss.detach(), "diag/awac_weight_mean": weights.mean()}
+            )
         polyak(self.critic_target, self.critic, self.cfg.tau)
         return metrics
 

@@ -19,8 +19,11 @@ class BC:
 
     @classmethod
     def from_config(cls, cfg: BCConfig, obs_dim: int, act_dim: int, device: torch.device) -> "BC":
-        return cls(SquashedGaussianActor(obs_dim, act_dim, cfg.hidden_sizes).to(device), cfg.bc_lr,
-                   cfg.bc_weight_decay)
+        return cls(
+            SquashedGaussianActor(obs_dim, act_dim, cfg.hidden_sizes).to(device),
+            cfg.bc_lr,
+            cfg.bc_weight_decay,
+        )
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, deterministic: bool = True) -> torch.Tensor:
@@ -42,8 +45,15 @@ class BC:
         self.opt.load_state_dict(state["opt"])
 
 
-def pretrain(actor: SquashedGaussianActor, demos: ReplayBuffer, updates: int, lr: float, batch_size: int,
-             weight_decay: float = 0.0, should_stop=lambda: False) -> float:
+def pretrain(
+    actor: SquashedGaussianActor,
+    demos: ReplayBuffer,
+    updates: int,
+    lr: float,
+    batch_size: int,
+    weight_decay: float = 0.0,
+    should_stop=lambda: False,
+) -> float:
     """Phase 1 for BC+SAC / CL-SAC: BC-train ``actor`` in place; returns the last BC loss."""
     bc = BC(actor, lr, weight_decay)
     loss = torch.tensor(float("nan"))

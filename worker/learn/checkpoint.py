@@ -53,7 +53,7 @@ def save(directory: pathlib.Path, step: int, state: dict, keep: int = 2) -> path
     (tmp / "state.json").write_text(json.dumps({"step": step, "state": skeleton}))
     shutil.rmtree(final, ignore_errors=True)
     os.replace(tmp, final)
-    for old in list_checkpoints(directory)[:-max(keep, 1)]:
+    for old in list_checkpoints(directory)[: -max(keep, 1)]:
         shutil.rmtree(old, ignore_errors=True)
     return final
 
@@ -62,8 +62,14 @@ def list_checkpoints(directory: pathlib.Path) -> list[pathlib.Path]:
     """Complete checkpoints, oldest first (temp dirs of interrupted writes are ignored)."""
     if not directory.is_dir():
         return []
-    found = [p for p in directory.iterdir() if p.is_dir() and p.name.startswith(PREFIX)
-             and (p / "state.json").is_file() and (p / "state.safetensors").is_file()]
+    found = [
+        p
+        for p in directory.iterdir()
+        if p.is_dir()
+        and p.name.startswith(PREFIX)
+        and (p / "state.json").is_file()
+        and (p / "state.safetensors").is_file()
+    ]
     return sorted(found, key=lambda p: p.name)
 
 

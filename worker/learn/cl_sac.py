@@ -32,8 +32,12 @@ from worker.learn.nets import ProjectionHead, adam
 from worker.learn.sac import SAC
 
 
-def info_nce(anchors: torch.Tensor, positives: torch.Tensor, temperature: float,
-             extra_negatives: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+def info_nce(
+    anchors: torch.Tensor,
+    positives: torch.Tensor,
+    temperature: float,
+    extra_negatives: torch.Tensor | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:
     """InfoNCE with cosine similarity: row j's positive is positives[j], the other rows are negatives.
 
     ``extra_negatives`` (M, B, d) adds M more negatives per row (row j sees extra_negatives[:, j]).
@@ -53,29 +57,28 @@ def info_nce(anchors: torch.Tensor, positives: torch.Tensor, temperature: float,
 class CLSAC(SAC):
     """SAC whose actor loss carries xi4 * InfoNCE(g(s_E, a_E), g(s_E, a_pi))."""
 
-    needs_expert_batch = True
-
     def __init__(self, cfg: CLSACConfig, obs_dim: int, act_dim: int, device: torch.device):
         super().__init__(cfg, obs_dim, act_dim, device)
+        self.needs_expert_batch = True
         self.head = ProjectionHead(obs_dim, act_dim, cfg.cl_hidden_sizes, cfg.cl_dim).to(device)
         # joint training: one optimiser over actor and head, both driven by the same backward pass
         self.actor_opt = adam(itertools.chain(self.actor.parameters(), self.head.parameters()), cfg.lr)
 
-    def actor_objective(self, sac_term: torch.Tensor, q_pi: torch.Tensor,
-                        expert: Batch | None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    def auxiliary_loss(self, expert: Batch | None) -> tuple[torch.Tensor | None, dict[str, torch.Tensor]]:
+        """xi4 * L_CL (eq. 11) on an expert batch, plus the optional BC regulariser of BC+SAC."""
         if expert is None:
             raise ValueError("CL-SAC needs an expert batch for its contrastive term")
-        scale = 1.0 / q_pi.detach().abs().mean().clamp_min(1e-6) if self.cfg.q_norm == "mean_abs" else 1.0
-        expert_pi, _, _ = self.actor.sample(expert.obs)
-        cl_loss, accuracy = info_nce(self.head(expert.obs, expert.actions), self.head(expert.obs, expert_pi),
-                                     self.cfg.cl_temperature, self._same_state_negatives(expert))
-        loss = scale * sac_term + self.cfg.cl_weight * cl_loss
-        metrics = {
-            "losses/cl_loss": cl_loss.detach(),
-            "diag/cl_accuracy": accuracy,
-            "diag/q_scale": torch.as_tensor(scale).detach(),
-        }
-        return loss, metrics
+        aux, metrics = super().auxiliary_loss(expert)
+        expert_pi, _, _ = self.actor.sample(expert.obs)  # reparameterised: L_CL's gradient reaches the actor
+        cl_loss, accuracy = info_nce(
+            self.head(expert.obs, expert.actions),
+            self.head(expert.obs, expert_pi),
+            self.cfg.cl_temperature,
+            self._same_state_negatives(expert),
+        )
+        metrics.update({"losses/cl_loss": cl_loss.detach(), "diag/cl_accuracy": accuracy})
+        term = self.cfg.cl_weight * cl_loss
+        return (term if aux is None else aux + term), metrics
 
     def _same_state_negatives(self, expert: Batch) -> torch.Tensor | None:
         """g(s_j, a_E_k) for M random other expert actions k: negatives the state alone cannot reject."""

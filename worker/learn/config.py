@@ -112,6 +112,12 @@ class BCSACConfig(SACConfig):
     """Fraction of every SAC batch drawn from the never-evicted demonstration buffer."""
     critic_warmup_updates: int = 2_000
     """Critic-only updates after BC before the actor and alpha start to move."""
+    bc_reg_weight: float = 0.0
+    """Weight of a TD3+BC-style MSE to the demo actions in the actor loss (0 = off, as in the paper)."""
+    expert_batch_size: int = 256
+    """Expert pairs per batch of the auxiliary actor terms (InfoNCE, BC regulariser), without replacement."""
+    q_norm: Literal["mean_abs", "none"] = "mean_abs"
+    """With an auxiliary term, divide the SAC actor term by mean|Q| (TD3+BC): it matters at |Q| ~ 5e4."""
 
 
 @dataclass
@@ -126,12 +132,8 @@ class CLSACConfig(BCSACConfig):
     """Hidden widths of the projection head g(s, a)."""
     cl_dim: int = 128
     """Output size of the projection head."""
-    cl_batch_size: int = 256
-    """Expert pairs per InfoNCE batch, drawn without replacement."""
     cl_same_state_negatives: int = 0
     """Extra negatives g(s_j, a_E_k) per expert state (0 = the paper's batch negatives only)."""
-    q_norm: Literal["mean_abs", "none"] = "mean_abs"
-    """Scale the SAC actor term by 1/mean|Q| (TD3+BC) so xi4 * L_CL keeps its share at |Q| ~ 5e4."""
 
 
 @dataclass
@@ -199,16 +201,44 @@ CONFIG_CLASSES: dict[str, type[CommonConfig]] = {
     "ppo": PPOConfig,
 }
 
-_PAPER = {"gamma": 0.98, "lr": 7.3e-4, "batch_size": 512, "hidden_sizes": (256, 256), "buffer_size": 300_000,
-          "tau": 0.005, "alpha": 1.0, "total_env_steps": 300_000, "eval_every": 10_000, "eval_episodes": 50,
-          "checkpoint_every": 20_000, "cl_batch_size": 512, "bc_updates": 10_000, "critic_warmup_updates": 5_000,
-          "offline_updates": 10_000}
+_PAPER = {
+    "gamma": 0.98,
+    "lr": 7.3e-4,
+    "batch_size": 512,
+    "hidden_sizes": (256, 256),
+    "buffer_size": 300_000,
+    "tau": 0.005,
+    "alpha": 1.0,
+    "total_env_steps": 300_000,
+    "eval_every": 10_000,
+    "eval_episodes": 50,
+    "checkpoint_every": 20_000,
+    "expert_batch_size": 512,
+    "bc_updates": 10_000,
+    "critic_warmup_updates": 5_000,
+    "offline_updates": 10_000,
+}
 _FAST = {"batch_size": 256, "total_env_steps": 30_000, "eval_every": 5_000, "eval_episodes": 20}
 PRESET_VALUES: dict[str, dict[str, Any]] = {"paper": _PAPER, "fast": _FAST}
 
-_POSITIVE = {"batch_size", "hidden_sizes", "eval_episodes", "buffer_size", "n_steps", "n_epochs", "cl_dim",
-             "cl_batch_size", "cl_hidden_sizes", "updates_per_step", "keep_checkpoints", "lr", "bc_lr",
-             "cl_temperature", "awac_lambda", "log_interval_s"}
+_POSITIVE = {
+    "batch_size",
+    "hidden_sizes",
+    "eval_episodes",
+    "buffer_size",
+    "n_steps",
+    "n_epochs",
+    "cl_dim",
+    "expert_batch_size",
+    "cl_hidden_sizes",
+    "updates_per_step",
+    "keep_checkpoints",
+    "lr",
+    "bc_lr",
+    "cl_temperature",
+    "awac_lambda",
+    "log_interval_s",
+}
 _UNIT_INTERVAL = {"gamma", "tau", "demo_ratio", "gae_lambda", "convergence_threshold", "clip_range"}
 
 
@@ -264,8 +294,10 @@ def resolve_config(algo: str, preset: str = "fast", overrides: dict | None = Non
     overrides.pop("preset", None)
     unknown = sorted(set(overrides) - set(names))
     if unknown:
-        raise ValueError(f"Unknown config field(s) {', '.join(map(repr, unknown))} for algorithm {algo!r}. "
-                         f"Valid fields: {', '.join(names)}")
+        raise ValueError(
+            f"Unknown config field(s) {', '.join(map(repr, unknown))} for algorithm {algo!r}. "
+            f"Valid fields: {', '.join(names)}"
+        )
     for name, value in overrides.items():
         if not _type_ok(value, hints[name]):
             raise ValueError(f"Config field {name!r} expects {_type_name(hints[name])}, got {value!r}")

@@ -48,9 +48,16 @@ class Demonstrations:
             rew = np.asarray(ep["next.reward"], dtype=np.float32).reshape(-1)
             done = np.asarray(ep["next.done"], dtype=bool).reshape(-1)
             t = obs.shape[0]
-            if obs.shape != (t, OBS_DIM) or act.shape != (t, ACT_DIM) or rew.shape != (t,) or done.shape != (t,):
-                raise ValueError(f"Episode {i} has inconsistent shapes: state {obs.shape}, action {act.shape}, "
-                                 f"reward {rew.shape}, done {done.shape}; expected (T,{OBS_DIM}), (T,{ACT_DIM}), (T,)")
+            if (
+                obs.shape != (t, OBS_DIM)
+                or act.shape != (t, ACT_DIM)
+                or rew.shape != (t,)
+                or done.shape != (t,)
+            ):
+                raise ValueError(
+                    f"Episode {i} has inconsistent shapes: state {obs.shape}, action {act.shape}, "
+                    f"reward {rew.shape}, done {done.shape}; expected (T,{OBS_DIM}), (T,{ACT_DIM}), (T,)"
+                )
             if t == 0:
                 continue
             nxt = np.concatenate([obs[1:], obs[-1:]], axis=0)
@@ -60,9 +67,14 @@ class Demonstrations:
                 parts[key].append(arr)
         if not parts["obs"]:
             raise ValueError("All demonstration episodes are empty")
-        return cls(obs=np.concatenate(parts["obs"]), actions=np.concatenate(parts["act"]),
-                   rewards=np.concatenate(parts["rew"]), next_obs=np.concatenate(parts["next"]),
-                   terminals=np.concatenate(parts["term"]), n_episodes=len(parts["obs"]))
+        return cls(
+            obs=np.concatenate(parts["obs"]),
+            actions=np.concatenate(parts["act"]),
+            rewards=np.concatenate(parts["rew"]),
+            next_obs=np.concatenate(parts["next"]),
+            terminals=np.concatenate(parts["term"]),
+            n_episodes=len(parts["obs"]),
+        )
 
     def normalisation(self) -> tuple[np.ndarray, np.ndarray]:
         """Mean and std of the demonstration states (std floored at 1e-2)."""

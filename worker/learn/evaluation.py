@@ -35,8 +35,13 @@ def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def evaluate(policy_act: Callable[[np.ndarray], np.ndarray], env_factory, n_episodes: int, seed: int,
-             should_stop: Callable[[], bool] = lambda: False) -> EvalSummary:
+def evaluate(
+    policy_act: Callable[[np.ndarray], np.ndarray],
+    env_factory,
+    n_episodes: int,
+    seed: int,
+    should_stop: Callable[[], bool] = lambda: False,
+) -> EvalSummary:
     """Run ``n_episodes`` episodes with reset seeds seed, seed+1, ...; an event counts once per episode.
 
     Success, collision and contact are read from ``info["success"]`` (or ``is_success``),
@@ -70,9 +75,17 @@ def evaluate(policy_act: Callable[[np.ndarray], np.ndarray], env_factory, n_epis
     n = len(returns)
     k = int(sum(success))
     low, high = wilson_interval(k, n)
-    return EvalSummary(n_episodes=n, mean_reward=_mean(returns), std_reward=float(np.std(returns)) if n else math.nan,
-                       success_rate=_mean(success), success_ci_low=low, success_ci_high=high,
-                       collision_rate=_mean(collision), contact_rate=_mean(contact), mean_length=_mean(lengths))
+    return EvalSummary(
+        n_episodes=n,
+        mean_reward=_mean(returns),
+        std_reward=float(np.std(returns)) if n else math.nan,
+        success_rate=_mean(success),
+        success_ci_low=low,
+        success_ci_high=high,
+        collision_rate=_mean(collision),
+        contact_rate=_mean(contact),
+        mean_length=_mean(lengths),
+    )
 
 
 def _mean(values: list) -> float:
@@ -88,8 +101,22 @@ def convergence(evals: list[dict], theta: float, window: int = 3) -> dict:
     """
     rates = [e["success_rate"] for e in evals]
     for i in range(len(rates) - window + 1):
-        if all(r >= theta for r in rates[i:i + window]):
-            return {"converged": True, "censored": False, "step": evals[i]["step"], "wall_s": evals[i]["wall_s"],
-                    "evaluations": i + 1, "theta": theta, "window": window}
-    return {"converged": False, "censored": True, "step": None, "wall_s": None, "evaluations": None,
-            "theta": theta, "window": window}
+        if all(r >= theta for r in rates[i : i + window]):
+            return {
+                "converged": True,
+                "censored": False,
+                "step": evals[i]["step"],
+                "wall_s": evals[i]["wall_s"],
+                "evaluations": i + 1,
+                "theta": theta,
+                "window": window,
+            }
+    return {
+        "converged": False,
+        "censored": True,
+        "step": None,
+        "wall_s": None,
+        "evaluations": None,
+        "theta": theta,
+        "window": window,
+    }

@@ -36,10 +36,17 @@ class Normaliser:
         return None if self.mean is None else (self.mean, self.std)
 
 
-def demo_buffer(demos: Demonstrations, norm: Normaliser, reward_scale: float, device: torch.device) -> ReplayBuffer:
+def demo_buffer(
+    demos: Demonstrations, norm: Normaliser, reward_scale: float, device: torch.device
+) -> ReplayBuffer:
     buf = ReplayBuffer(len(demos), demos.obs.shape[1], demos.actions.shape[1], device)
-    buf.extend(norm(demos.obs), demos.actions, demos.rewards * reward_scale, norm(demos.next_obs),
-               demos.terminals.astype(np.float32))
+    buf.extend(
+        norm(demos.obs),
+        demos.actions,
+        demos.rewards * reward_scale,
+        norm(demos.next_obs),
+        demos.terminals.astype(np.float32),
+    )
     return buf
 
 
@@ -81,12 +88,14 @@ class _EnvStepper:
         if not self.finished:
             return {}
         eps, self.finished = self.finished, []
-        out = {"charts/episodic_return": float(np.mean([e["return"] for e in eps])),
-               "charts/episodic_length": float(np.mean([e["length"] for e in eps])),
-               "charts/success_rate": float(np.mean([e["success"] for e in eps])),
-               "charts/collision_rate": float(np.mean([e["collision"] for e in eps])),
-               "charts/contact_rate": float(np.mean([e["contact"] for e in eps])),
-               "charts/episodes": float(len(eps))}
+        out = {
+            "charts/episodic_return": float(np.mean([e["return"] for e in eps])),
+            "charts/episodic_length": float(np.mean([e["length"] for e in eps])),
+            "charts/success_rate": float(np.mean([e["success"] for e in eps])),
+            "charts/collision_rate": float(np.mean([e["collision"] for e in eps])),
+            "charts/contact_rate": float(np.mean([e["contact"] for e in eps])),
+            "charts/episodes": float(len(eps)),
+        }
         for key in {k for e in eps for k in e if k.startswith("reward/")}:
             out[key] = float(np.mean([e.get(key, 0.0) for e in eps]))
         return out
@@ -102,11 +111,22 @@ def _floats(metrics: dict[str, torch.Tensor]) -> dict[str, float]:
 class OffPolicyTrainer:
     """SAC, BC+SAC, CL-SAC and AWAC: one env step, then ``updates_per_step`` gradient updates."""
 
-    def __init__(self, algo: str, cfg: CommonConfig, agent, env, rng: np.random.Generator, norm: Normaliser,
-                 demos: ReplayBuffer | None, device: torch.device):
+    def __init__(
+        self,
+        algo: str,
+        cfg: CommonConfig,
+        agent,
+        env,
+        rng: np.random.Generator,
+        norm: Normaliser,
+        demos: ReplayBuffer | None,
+        device: torch.device,
+    ):
         self.algo, self.cfg, self.agent, self.device, self.demos = algo, cfg, agent, device, demos
         obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
-        self.replay = ReplayBuffer(min(cfg.buffer_size, max(cfg.total_env_steps, 1)), obs_dim, act_dim, device)
+        self.replay = ReplayBuffer(
+            min(cfg.buffer_size, max(cfg.total_env_steps, 1)), obs_dim, act_dim, device
+        )
         self.stepper = _EnvStepper(env, rng, norm)
         self.rng, self.act_dim = rng, act_dim
         self.total_steps = cfg.total_env_steps
@@ -121,8 +141,15 @@ class OffPolicyTrainer:
         """Phase 1: BC for BC+SAC / CL-SAC, offline actor-critic updates on the demos for AWAC."""
         cfg = self.cfg
         if self.algo in ("bc-sac", "cl-sac"):
-            loss = pretrain(self.agent.actor, self.demos, cfg.bc_updates, cfg.bc_lr, cfg.batch_size,
-                            cfg.bc_weight_decay, should_stop)
+            loss = pretrain(
+                self.agent.actor,
+                self.demos,
+                cfg.bc_updates,
+                cfg.bc_lr,
+                cfg.batch_size,
+                cfg.bc_weight_decay,
+                should_stop,
+            )
             self.agent.actor.reset_log_std(cfg.init_log_std)
             self.pretrain_metrics = {"losses/bc_loss": loss}
         elif self.algo == "awac":
@@ -149,7 +176,9 @@ class OffPolicyTrainer:
         batch = self.replay.sample(self.cfg.batch_size - self.n_demo)
         if self.n_demo:
             batch = concat(batch, self.demos.sample(self.n_demo))
-        expert = self.demos.sample_unique(self.cfg.cl_batch_size) if self.agent.needs_expert_batch else None
+        expert = (
+            self.demos.sample_unique(self.cfg.expert_batch_size) if self.agent.needs_expert_batch else None
+        )
         warming = self.warmup_left > 0
         self.last = self.agent.update(batch, expert, update_actor=not warming)
         self.warmup_left -= int(warming)
@@ -160,16 +189,21 @@ class OffPolicyTrainer:
         self.pretrain_metrics = {}
         if self.demos is not None:
             with torch.no_grad():
-                out["diag/demo_mse"] = float((self.agent.actor.deterministic(self.demos.obs)
-                                              - self.demos.actions).pow(2).mean())
+                out["diag/demo_mse"] = float(
+                    (self.agent.actor.deterministic(self.demos.obs) - self.demos.actions).pow(2).mean()
+                )
         return out
 
     def policy_layers(self) -> tuple[list, str]:
         return self.agent.actor.mean_layers(), "tanh"
 
     def state_dict(self) -> dict:
-        return {"agent": self.agent.state_dict(), "replay": self.replay.state_tensors(), "updates": self.updates,
-                "warmup_left": self.warmup_left}
+        return {
+            "agent": self.agent.state_dict(),
+            "replay": self.replay.state_tensors(),
+            "updates": self.updates,
+            "warmup_left": self.warmup_left,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.agent.load_state_dict(state["agent"])
@@ -183,8 +217,16 @@ class OffPolicyTrainer:
 class OnPolicyTrainer:
     """PPO: collect ``n_steps`` transitions, then update."""
 
-    def __init__(self, cfg: CommonConfig, agent, env, rng: np.random.Generator, norm: Normaliser,
-                 device: torch.device, should_stop: StopFn):
+    def __init__(
+        self,
+        cfg: CommonConfig,
+        agent,
+        env,
+        rng: np.random.Generator,
+        norm: Normaliser,
+        device: torch.device,
+        should_stop: StopFn,
+    ):
         self.cfg, self.agent, self.device, self.should_stop = cfg, agent, device, should_stop
         self.stepper = _EnvStepper(env, rng, norm)
         self.total_steps = cfg.total_env_steps
@@ -201,8 +243,16 @@ class OnPolicyTrainer:
         env_action = action[0].clamp(-1.0, 1.0).cpu().numpy()
         _, next_obs, reward, terminated, truncated = self.stepper.step(env_action)
         next_t = torch.as_tensor(next_obs, device=self.device).unsqueeze(0)
-        self.agent.store(obs_t[0], action[0], log_prob[0], value[0], reward * self.cfg.reward_scale, terminated,
-                         truncated, next_t)
+        self.agent.store(
+            obs_t[0],
+            action[0],
+            log_prob[0],
+            value[0],
+            reward * self.cfg.reward_scale,
+            terminated,
+            truncated,
+            next_t,
+        )
         if self.agent.full():
             current = torch.as_tensor(self.stepper.obs, device=self.device).unsqueeze(0)
             self.last = self.agent.update(current, self.should_stop)

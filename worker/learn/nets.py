@@ -20,8 +20,14 @@ def mlp(in_dim: int, hidden: tuple[int, ...] | list[int], out_dim: int) -> nn.Se
 class SquashedGaussianActor(nn.Module):
     """a = tanh(mean(s) + std(s) * eps): the policy of eq. (10); one head outputs mean and log-std."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] | list[int],
-                 log_std_min: float = -20.0, log_std_max: float = 2.0):
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        hidden: tuple[int, ...] | list[int],
+        log_std_min: float = -20.0,
+        log_std_max: float = 2.0,
+    ):
         super().__init__()
         self.act_dim = act_dim
         self.net = mlp(obs_dim, hidden, 2 * act_dim)
@@ -39,8 +45,12 @@ class SquashedGaussianActor(nn.Module):
         pre_tanh = mean + std * noise
         action = torch.tanh(pre_tanh)
         # Gaussian log-density minus log|d tanh/du| = 2 (log 2 - u - softplus(-2u)), numerically stable
-        log_prob = (-0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
-                    - 2.0 * (math.log(2.0) - pre_tanh - F.softplus(-2.0 * pre_tanh))).sum(-1)
+        log_prob = (
+            -0.5 * noise.pow(2)
+            - log_std
+            - 0.5 * math.log(2 * math.pi)
+            - 2.0 * (math.log(2.0) - pre_tanh - F.softplus(-2.0 * pre_tanh))
+        ).sum(-1)
         return action, log_prob, torch.tanh(mean)
 
     def log_prob(self, obs: torch.Tensor, action: torch.Tensor, eps: float = 1e-4) -> torch.Tensor:
@@ -48,8 +58,12 @@ class SquashedGaussianActor(nn.Module):
         mean, log_std = self(obs)
         pre_tanh = torch.atanh(action.clamp(-1.0 + eps, 1.0 - eps))
         z = (pre_tanh - mean) / log_std.exp()
-        return (-0.5 * z.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
-                - 2.0 * (math.log(2.0) - pre_tanh - F.softplus(-2.0 * pre_tanh))).sum(-1)
+        return (
+            -0.5 * z.pow(2)
+            - log_std
+            - 0.5 * math.log(2 * math.pi)
+            - 2.0 * (math.log(2.0) - pre_tanh - F.softplus(-2.0 * pre_tanh))
+        ).sum(-1)
 
     def deterministic(self, obs: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self(obs)[0])
@@ -58,8 +72,8 @@ class SquashedGaussianActor(nn.Module):
     def reset_log_std(self, value: float) -> None:
         """Make the log-std head output the constant ``value`` (used after BC pretraining)."""
         last: nn.Linear = self.net[-1]
-        last.weight[self.act_dim:].zero_()
-        last.bias[self.act_dim:].fill_(value)
+        last.weight[self.act_dim :].zero_()
+        last.bias[self.act_dim :].fill_(value)
 
     def mean_layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
         """(weight, bias) of each layer, the last one cut to the mean rows: the exported policy."""

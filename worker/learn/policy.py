@@ -16,9 +16,16 @@ from safetensors.torch import save as save_torch
 FORMAT = "dexlab-policy/1"
 
 
-def export_policy(layers: list[tuple[torch.Tensor, torch.Tensor]], *, algorithm: str, output: str,
-                  obs_dim: int = 20, act_dim: int = 8, normalisation: tuple[np.ndarray, np.ndarray] | None = None,
-                  extra: dict | None = None) -> tuple[bytes, dict]:
+def export_policy(
+    layers: list[tuple[torch.Tensor, torch.Tensor]],
+    *,
+    algorithm: str,
+    output: str,
+    obs_dim: int = 20,
+    act_dim: int = 8,
+    normalisation: tuple[np.ndarray, np.ndarray] | None = None,
+    extra: dict | None = None,
+) -> tuple[bytes, dict]:
     """Serialise a ReLU MLP given as (weight (out, in), bias) per layer.
 
     Args:
@@ -43,8 +50,12 @@ def export_policy(layers: list[tuple[torch.Tensor, torch.Tensor]], *, algorithm:
         "observation": {"shape": [obs_dim], "dtype": "float32"},
         "action": {"shape": [act_dim], "dtype": "float32", "low": -1.0, "high": 1.0},
         "normalisation": {"type": "mean_std" if normalisation is not None else "none"},
-        "architecture": {"type": "mlp", "activation": "relu", "output": output,
-                         "layer_sizes": [int(layers[0][0].shape[1])] + [int(w.shape[0]) for w, _ in layers]},
+        "architecture": {
+            "type": "mlp",
+            "activation": "relu",
+            "output": output,
+            "layer_sizes": [int(layers[0][0].shape[1])] + [int(w.shape[0]) for w, _ in layers],
+        },
         "training": extra or {},
     }
     return save_torch(tensors), config
@@ -57,8 +68,13 @@ def sha256(data: bytes) -> str:
 class LoadedPolicy:
     """A deployed policy: deterministic ``act(obs) -> action (8,)`` in numpy."""
 
-    def __init__(self, layers: list[tuple[np.ndarray, np.ndarray]], output: str,
-                 normalisation: tuple[np.ndarray, np.ndarray] | None, config: dict):
+    def __init__(
+        self,
+        layers: list[tuple[np.ndarray, np.ndarray]],
+        output: str,
+        normalisation: tuple[np.ndarray, np.ndarray] | None,
+        config: dict,
+    ):
         self.layers, self.output, self.normalisation, self.config = layers, output, normalisation, config
 
     @classmethod
@@ -67,8 +83,10 @@ class LoadedPolicy:
             raise ValueError(f"Unsupported policy format {config.get('format')!r}; expected {FORMAT!r}")
         arrays = load_numpy(weights)
         n = len(config["architecture"]["layer_sizes"]) - 1
-        layers = [(arrays[f"layers.{i}.weight"].astype(np.float32), arrays[f"layers.{i}.bias"].astype(np.float32))
-                  for i in range(n)]
+        layers = [
+            (arrays[f"layers.{i}.weight"].astype(np.float32), arrays[f"layers.{i}.bias"].astype(np.float32))
+            for i in range(n)
+        ]
         norm = None
         if config["normalisation"]["type"] == "mean_std":
             norm = (arrays["obs_norm.mean"], arrays["obs_norm.std"])

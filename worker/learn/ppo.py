@@ -38,9 +38,12 @@ class PPO:
         self.opt = adam([*self.actor.parameters(), *self.value.parameters()], cfg.lr)
         n = cfg.n_steps
         self.storage = {
-            "obs": torch.zeros(n, obs_dim, device=device), "actions": torch.zeros(n, act_dim, device=device),
-            "log_probs": torch.zeros(n, device=device), "values": torch.zeros(n, device=device),
-            "rewards": torch.zeros(n, device=device), "dones": torch.zeros(n, device=device),
+            "obs": torch.zeros(n, obs_dim, device=device),
+            "actions": torch.zeros(n, act_dim, device=device),
+            "log_probs": torch.zeros(n, device=device),
+            "values": torch.zeros(n, device=device),
+            "rewards": torch.zeros(n, device=device),
+            "dones": torch.zeros(n, device=device),
         }
         self.pos = 0
 
@@ -56,8 +59,17 @@ class PPO:
         return action, dist.log_prob(action).sum(-1), self.value(obs).squeeze(-1)
 
     @torch.no_grad()
-    def store(self, obs: torch.Tensor, action: torch.Tensor, log_prob: torch.Tensor, value: torch.Tensor,
-              reward: float, terminated: bool, truncated: bool, next_obs: torch.Tensor) -> None:
+    def store(
+        self,
+        obs: torch.Tensor,
+        action: torch.Tensor,
+        log_prob: torch.Tensor,
+        value: torch.Tensor,
+        reward: float,
+        terminated: bool,
+        truncated: bool,
+        next_obs: torch.Tensor,
+    ) -> None:
         if truncated and not terminated:  # time limit: bootstrap from the final observation
             reward = reward + self.cfg.gamma * float(self.value(next_obs))
         s, i = self.storage, self.pos
@@ -86,12 +98,16 @@ class PPO:
         for _ in range(cfg.n_epochs):
             for idx in torch.randperm(cfg.n_steps, device=self.device).split(cfg.batch_size):
                 metrics = self._minibatch(idx, advantages[idx], returns[idx])
-            if should_stop() or (cfg.target_kl is not None and metrics["diag/approx_kl"] > 1.5 * cfg.target_kl):
+            if should_stop() or (
+                cfg.target_kl is not None and metrics["diag/approx_kl"] > 1.5 * cfg.target_kl
+            ):
                 break
         self.pos = 0
         return metrics
 
-    def _minibatch(self, idx: torch.Tensor, adv: torch.Tensor, returns: torch.Tensor) -> dict[str, torch.Tensor]:
+    def _minibatch(
+        self, idx: torch.Tensor, adv: torch.Tensor, returns: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
         cfg, s = self.cfg, self.storage
         dist = self.actor.dist(s["obs"][idx])
         log_prob = dist.log_prob(s["actions"][idx]).sum(-1)
@@ -99,7 +115,9 @@ class PPO:
         ratio = log_ratio.exp()
         if len(idx) > 1:
             adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-        policy_loss = torch.max(-adv * ratio, -adv * ratio.clamp(1 - cfg.clip_range, 1 + cfg.clip_range)).mean()
+        policy_loss = torch.max(
+            -adv * ratio, -adv * ratio.clamp(1 - cfg.clip_range, 1 + cfg.clip_range)
+        ).mean()
         value_loss = 0.5 * (self.value(s["obs"][idx]).squeeze(-1) - returns).pow(2).mean()
         entropy = dist.entropy().sum(-1).mean()
         loss = policy_loss + cfg.vf_coef * value_loss - cfg.ent_coef * entropy
@@ -109,12 +127,21 @@ class PPO:
         self.opt.step()
         with torch.no_grad():
             approx_kl = ((ratio - 1) - log_ratio).mean()
-        return {"losses/actor_loss": policy_loss.detach(), "losses/value_loss": value_loss.detach(),
-                "losses/entropy": entropy.detach(), "diag/approx_kl": approx_kl}
+        return {
+            "losses/actor_loss": policy_loss.detach(),
+            "losses/value_loss": value_loss.detach(),
+            "losses/entropy": entropy.detach(),
+            "diag/approx_kl": approx_kl,
+        }
 
     def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "value": self.value.state_dict(), "opt": self.opt.state_dict(),
-                "storage": {k: v.clone() for k, v in self.storage.items()}, "pos": self.pos}
+        return {
+            "actor": self.actor.state_dict(),
+            "value": self.value.state_dict(),
+            "opt": self.opt.state_dict(),
+            "storage": {k: v.clone() for k, v in self.storage.items()},
+            "pos": self.pos,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         self.actor.load_state_dict(state["actor"])

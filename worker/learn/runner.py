@@ -78,14 +78,25 @@ def _default_env_factory(task: str):
     return lambda seed: worker.sim.make_env(task)
 
 
-def _build(algo: str, cfg, env_factory, seed: int, rng, norm: Normaliser, demos: Demonstrations | None,
-           device: torch.device, stop: _Stopper):
+def _build(
+    algo: str,
+    cfg,
+    env_factory,
+    seed: int,
+    rng,
+    norm: Normaliser,
+    demos: Demonstrations | None,
+    device: torch.device,
+    stop: _Stopper,
+):
     from worker.learn.demos import ACT_DIM, OBS_DIM
 
     needs_demos = algo in ("bc", "bc-sac", "cl-sac", "awac")
     if needs_demos and (demos is None or len(demos) == 0):
         raise ValueError(f"Algorithm {algo!r} needs demonstrations")
-    demos_buf = demo_buffer(demos, norm, cfg.reward_scale, device) if demos is not None and needs_demos else None
+    demos_buf = (
+        demo_buffer(demos, norm, cfg.reward_scale, device) if demos is not None and needs_demos else None
+    )
     if algo == "bc":
         from worker.learn.bc import BC
 
@@ -102,12 +113,23 @@ def _build(algo: str, cfg, env_factory, seed: int, rng, norm: Normaliser, demos:
         from worker.learn.cl_sac import CLSAC as Agent
     else:
         from worker.learn.sac import SAC as Agent
-    return OffPolicyTrainer(algo, cfg, Agent(cfg, obs_dim, act_dim, device), env, rng, norm, demos_buf, device)
+    return OffPolicyTrainer(
+        algo, cfg, Agent(cfg, obs_dim, act_dim, device), env, rng, norm, demos_buf, device
+    )
 
 
-def run_training(*, algo: str, task: str, config: dict, seed: int, demos: Demonstrations | None,
-                 hooks: TrainingHooks, checkpoint_dir: pathlib.Path, device: str = "auto",
-                 env_factory=None) -> TrainingResult:
+def run_training(
+    *,
+    algo: str,
+    task: str,
+    config: dict,
+    seed: int,
+    demos: Demonstrations | None,
+    hooks: TrainingHooks,
+    checkpoint_dir: pathlib.Path,
+    device: str = "auto",
+    env_factory=None,
+) -> TrainingResult:
     """Train ``algo`` on ``task``; resumes from the newest complete checkpoint in ``checkpoint_dir``.
 
     ``config`` is a (possibly partial) config dict: it is resolved again against its ``preset``.
@@ -121,10 +143,14 @@ def run_training(*, algo: str, task: str, config: dict, seed: int, demos: Demons
     checkpoint_dir = pathlib.Path(checkpoint_dir)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    norm = Normaliser(*demos.normalisation()) if cfg.obs_norm == "demos" and demos is not None else Normaliser()
+    norm = (
+        Normaliser(*demos.normalisation()) if cfg.obs_norm == "demos" and demos is not None else Normaliser()
+    )
     stop = _Stopper(hooks)
     trainer = _build(algo, cfg, env_factory, seed, rng, norm, demos, dev, stop)
-    session = _Session(algo, task, cfg_dict, cfg, seed, trainer, hooks, checkpoint_dir, env_factory, norm, stop, rng)
+    session = _Session(
+        algo, task, cfg_dict, cfg, seed, trainer, hooks, checkpoint_dir, env_factory, norm, stop, rng
+    )
     try:
         return session.run()
     finally:
@@ -134,7 +160,9 @@ def run_training(*, algo: str, task: str, config: dict, seed: int, demos: Demons
 class _Session:
     """The step loop with logging, evaluation, checkpoints and cancellation around a trainer."""
 
-    def __init__(self, algo, task, cfg_dict, cfg, seed, trainer, hooks, checkpoint_dir, env_factory, norm, stop, rng):
+    def __init__(
+        self, algo, task, cfg_dict, cfg, seed, trainer, hooks, checkpoint_dir, env_factory, norm, stop, rng
+    ):
         self.algo, self.task, self.cfg_dict, self.cfg, self.seed = algo, task, cfg_dict, cfg, seed
         self.trainer, self.hooks, self.dir, self.env_factory = trainer, hooks, checkpoint_dir, env_factory
         self.norm, self.stop, self.rng = norm, stop, rng
@@ -156,8 +184,11 @@ class _Session:
             evaluated = bool(cfg.eval_every) and self.step % cfg.eval_every == 0
             extra = self._evaluate() if evaluated else {}
             now = time.monotonic()
-            if (evaluated or self.step - self.step_flush >= cfg.log_every
-                    or now - self.t_flush >= cfg.log_interval_s):
+            if (
+                evaluated
+                or self.step - self.step_flush >= cfg.log_every
+                or now - self.t_flush >= cfg.log_interval_s
+            ):
                 self._flush(extra, total)
             if cfg.checkpoint_every and self.step % cfg.checkpoint_every == 0:
                 self._checkpoint()
@@ -179,37 +210,71 @@ class _Session:
         now = time.monotonic()
         dt = max(now - self.t_flush, 1e-9)
         metrics = {**self.trainer.metrics(), **extra}
-        metrics["perf/env_steps_per_s" if self.algo != "bc" else "perf/steps_per_s"] = (self.step - self.step_flush) / dt
+        metrics["perf/env_steps_per_s" if self.algo != "bc" else "perf/steps_per_s"] = (
+            self.step - self.step_flush
+        ) / dt
         metrics["perf/updates_per_s"] = (self.trainer.updates - self.updates_flush) / dt
         self.hooks.log_metrics(self.step, metrics)
         self.hooks.progress(self.step, total)
-        self.t_flush, self.step_flush, self.updates_flush, self.last_logged = now, self.step, self.trainer.updates, self.step
+        self.t_flush, self.step_flush, self.updates_flush, self.last_logged = (
+            now,
+            self.step,
+            self.trainer.updates,
+            self.step,
+        )
 
     def _policy(self) -> tuple[bytes, dict]:
         layers, output = self.trainer.policy_layers()
-        return export_policy(layers, algorithm=self.algo, output=output, normalisation=self.norm.pair(),
-                             extra={"task": self.task, "seed": self.seed, "step": self.step, "config": self.cfg_dict})
+        return export_policy(
+            layers,
+            algorithm=self.algo,
+            output=output,
+            normalisation=self.norm.pair(),
+            extra={"task": self.task, "seed": self.seed, "step": self.step, "config": self.cfg_dict},
+        )
 
     def _evaluate(self) -> dict[str, float]:
         """Evaluate the exported policy itself (what the robot will run) on fixed seeds."""
         t = time.monotonic()
         policy = LoadedPolicy.from_bytes(*self._policy())
-        summary = evaluate(policy.act, self.env_factory, self.cfg.eval_episodes, seed=self.seed + 1_000_000,
-                           should_stop=self.stop)
+        summary = evaluate(
+            policy.act,
+            self.env_factory,
+            self.cfg.eval_episodes,
+            seed=self.seed + 1_000_000,
+            should_stop=self.stop,
+        )
         self.t_flush += time.monotonic() - t  # keep evaluation time out of the training throughput
         if summary.n_episodes == 0:
             return {}
         self.last_eval = summary.to_dict()
-        self.evals.append({"step": self.step, "wall_s": self._wall(), "success_rate": summary.success_rate,
-                           "mean_reward": summary.mean_reward})
-        return {"eval/success_rate": summary.success_rate, "eval/mean_reward": summary.mean_reward,
-                "eval/std_reward": summary.std_reward, "eval/collision_rate": summary.collision_rate,
-                "eval/contact_rate": summary.contact_rate}
+        self.evals.append(
+            {
+                "step": self.step,
+                "wall_s": self._wall(),
+                "success_rate": summary.success_rate,
+                "mean_reward": summary.mean_reward,
+            }
+        )
+        return {
+            "eval/success_rate": summary.success_rate,
+            "eval/mean_reward": summary.mean_reward,
+            "eval/std_reward": summary.std_reward,
+            "eval/collision_rate": summary.collision_rate,
+            "eval/contact_rate": summary.contact_rate,
+        }
 
     def _checkpoint(self) -> None:
-        state = {"trainer": self.trainer.state_dict(), "step": self.step, "evals": self.evals,
-                 "last_eval": self.last_eval, "wall_s": self._wall(), "torch_rng": torch.get_rng_state(),
-                 "numpy_rng": self.rng.bit_generator.state, "algorithm": self.algo}
+        state = {
+            "trainer": self.trainer.state_dict(),
+            "step": self.step,
+            "evals": self.evals,
+            "last_eval": self.last_eval,
+            "wall_s": self._wall(),
+            "torch_rng": torch.get_rng_state(),
+            "numpy_rng": self.rng.bit_generator.state,
+            "algorithm": self.algo,
+        }
         if torch.cuda.is_available():
             state["cuda_rng"] = torch.cuda.get_rng_state_all()
         path = checkpoint.save(self.dir, self.step, state, keep=self.cfg.keep_checkpoints)
@@ -236,9 +301,16 @@ class _Session:
     def _result(self, status: str) -> TrainingResult:
         weights, config = self._policy()
         conv = convergence(self.evals, self.cfg.convergence_threshold)
-        return TrainingResult(status=status, step=self.step, policy_tensors=load_tensors(weights),
-                              policy_config=config, policy_bytes=weights, evaluation=self.last_eval,
-                              evaluations=list(self.evals), convergence=conv)
+        return TrainingResult(
+            status=status,
+            step=self.step,
+            policy_tensors=load_tensors(weights),
+            policy_config=config,
+            policy_bytes=weights,
+            evaluation=self.last_eval,
+            evaluations=list(self.evals),
+            convergence=conv,
+        )
 
 
 __all__ = ["TrainingHooks", "TrainingResult", "run_training", "pick_device"]

@@ -1,4 +1,4 @@
-"""Soft actor-critic (eqs. 8-10 without the contrastive term); BC+SAC is this agent with a BC-initialised actor.
+"""Soft actor-critic (eqs. 8-10 without the contrastive term); BC+SAC is this agent, BC-initialised.
 
 One update reads in paper order: soft target under no_grad (eq. 9), twin-critic Bellman loss (eq. 8),
 actor loss (eq. 10), temperature, Polyak averaging of the target critics. Speed choices (see
@@ -20,12 +20,11 @@ from worker.learn.nets import SquashedGaussianActor, TwinCritic, adam, polyak
 class SAC:
     """Twin-critic SAC with auto-tuned (or fixed) temperature."""
 
-    needs_expert_batch = False
-
     def __init__(self, cfg: SACConfig, obs_dim: int, act_dim: int, device: torch.device):
         self.cfg, self.device = cfg, device
-        self.actor = SquashedGaussianActor(obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_min,
-                                           cfg.log_std_max).to(device)
+        self.actor = SquashedGaussianActor(
+            obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_min, cfg.log_std_max
+        ).to(device)
         self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden_sizes).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.log_alpha = torch.tensor(math.log(cfg.alpha), device=device, requires_grad=cfg.autotune)
@@ -33,12 +32,15 @@ class SAC:
         self.actor_opt = adam(self.actor.parameters(), cfg.lr)
         self.critic_opt = adam(self.critic.parameters(), cfg.lr)
         self.alpha_opt = adam([self.log_alpha], cfg.lr) if cfg.autotune else None
+        self.needs_expert_batch = getattr(cfg, "bc_reg_weight", 0.0) > 0
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
         return self.actor.deterministic(obs) if deterministic else self.actor.sample(obs)[0]
 
-    def update(self, batch: Batch, expert: Batch | None = None, update_actor: bool = True) -> dict[str, torch.Tensor]:
+    def update(
+        self, batch: Batch, expert: Batch | None = None, update_actor: bool = True
+    ) -> dict[str, torch.Tensor]:
         """One gradient step of critics (and, unless warming up the critics, actor and alpha)."""
         alpha = self.log_alpha.detach().exp()
         with torch.no_grad():  # eq. (9): soft target from the target critics and a fresh next action
@@ -50,13 +52,19 @@ class SAC:
         self.critic_opt.zero_grad()
         qf_loss.backward()
         self.critic_opt.step()
-        metrics = {"losses/qf_loss": qf_loss.detach(), "values/q_mean": q.detach().mean(), "losses/alpha": alpha}
+        metrics = {
+            "losses/qf_loss": qf_loss.detach(),
+            "values/q_mean": q.detach().mean(),
+            "losses/alpha": alpha,
+        }
         if update_actor:
             metrics.update(self._update_actor(batch.obs, alpha, expert))
         polyak(self.critic_target, self.critic, self.cfg.tau)
         return metrics
 
-    def _update_actor(self, obs: torch.Tensor, alpha: torch.Tensor, expert: Batch | None) -> dict[str, torch.Tensor]:
+    def _update_actor(
+        self, obs: torch.Tensor, alpha: torch.Tensor, expert: Batch | None
+    ) -> dict[str, torch.Tensor]:
         action, log_prob, _ = self.actor.sample(obs)  # reparameterisation trick
         q_pi = self.critic(obs, action, detach_params=True).min(0).values
         sac_term = (alpha * log_prob - q_pi).mean()
@@ -73,10 +81,26 @@ class SAC:
             metrics["losses/alpha_loss"] = alpha_loss.detach()
         return metrics
 
-    def actor_objective(self, sac_term: torch.Tensor, q_pi: torch.Tensor,
-                        expert: Batch | None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """The loss the actor minimises; CL-SAC adds its contrastive term here."""
-        return sac_term, {}
+    def actor_objective(
+        self, sac_term: torch.Tensor, q_pi: torch.Tensor, expert: Batch | None
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The SAC term plus auxiliary terms; with any, the SAC term is divided by mean|Q| (q_norm)."""
+        aux, metrics = self.auxiliary_loss(expert)
+        if aux is None:
+            return sac_term, metrics
+        scale = q_pi.detach().abs().mean().clamp_min(1e-6).reciprocal()
+        if self.cfg.q_norm == "none":
+            scale = torch.ones_like(scale)
+        metrics["diag/q_scale"] = scale
+        return scale * sac_term + aux, metrics
+
+    def auxiliary_loss(self, expert: Batch | None) -> tuple[torch.Tensor | None, dict[str, torch.Tensor]]:
+        """Optional TD3+BC-style regulariser: bc_reg_weight * MSE(tanh mean(s_E), a_E)."""
+        weight = getattr(self.cfg, "bc_reg_weight", 0.0)
+        if not weight:
+            return None, {}
+        mse = (self.actor.deterministic(expert.obs) - expert.actions).pow(2).mean()
+        return weight * mse, {"losses/bc_reg_loss": mse.detach()}
 
     def state_dict(self) -> dict:
         out = {name: getattr(self, name).state_dict() for name in self._stateful()}

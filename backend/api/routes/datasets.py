@@ -59,15 +59,13 @@ def get_dataset(dataset_id: PathId, session: SessionDep) -> DatasetPublic:
 
 @router.get("/{dataset_id}/export", response_class=FileResponse,
             responses={200: {"content": {"application/zip": {}, "application/x-hdf5": {}}},
-                       501: {"model": ErrorResponse}})
+                       409: {"model": ErrorResponse}})
 def export_dataset(dataset_id: PathId, session: SessionDep,
                    format: Annotated[Literal["lerobot", "robomimic"], Query()] = "lerobot") -> FileResponse:
     """Download the dataset as a LeRobot v3 folder (zip) or one robomimic HDF5 file."""
     dataset = get_dataset_or_404(session, dataset_id)
-    try:
-        from backend.exports import export_lerobot, export_robomimic
-    except ImportError as exc:
-        raise ApiError(501, "not_implemented", "Dataset exporters are not available.") from exc
+    from backend.exports import export_lerobot, export_robomimic
+
     tmp = Path(tempfile.mkdtemp(prefix="dexlab-export-"))
     cleanup = BackgroundTask(shutil.rmtree, tmp, ignore_errors=True)
     try:

@@ -4,9 +4,10 @@ from backend.db.base import Base
 from backend.db.models.auth import ApiToken, Operator, Scope
 from backend.db.models.data import Dataset, Episode, EpisodeArray, EpisodeLabel, EpisodeStatus
 from backend.db.models.deploy import Deployment, DeploymentStatus, Policy, RobotEndpoint
-from backend.db.models.training import Evaluation, Metric, Run, RunStatus, WorkerNode
+from backend.db.models.training import ROLLUP_BLOCK, Evaluation, Metric, MetricRollup, Run, RunStatus, WorkerNode
 
 __all__ = [
+    "ROLLUP_BLOCK",
     "ApiToken",
     "Base",
     "Dataset",
@@ -18,6 +19,7 @@ __all__ = [
     "EpisodeStatus",
     "Evaluation",
     "Metric",
+    "MetricRollup",
     "Operator",
     "Policy",
     "RobotEndpoint",

@@ -78,6 +78,30 @@ class Metric(Base):
     run: Mapped[Run] = relationship(back_populates="metrics")
 
 
+class MetricRollup(Base):
+    """Aggregate of one metric key over a block of `ROLLUP_BLOCK` steps, kept in step with `metrics`.
+
+    A 1,000,000-point curve is about 1,000 blocks, so the dashboard downsamples it (with exact min and
+    max per bucket) without reading every point.
+    """
+
+    __tablename__ = "metric_rollups"
+
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
+    key: Mapped[str] = mapped_column(String(128), primary_key=True)
+    block: Mapped[int] = mapped_column(BigInteger, primary_key=True)
+    first_step: Mapped[int] = mapped_column(BigInteger)
+    first_wall_time: Mapped[float] = mapped_column(Float)
+    count: Mapped[int] = mapped_column(BigInteger)
+    total: Mapped[float] = mapped_column(Float)
+    min_value: Mapped[float] = mapped_column(Float)
+    max_value: Mapped[float] = mapped_column(Float)
+
+
+ROLLUP_BLOCK = 1024
+"""Steps per rollup block."""
+
+
 class Evaluation(Base):
     """Deterministic-policy evaluation over N seeded episodes: the figures CI reads."""
 

@@ -5,14 +5,6 @@ from __future__ import annotations
 import pytest
 
 
-def _exporters_ready() -> bool:
-    try:
-        from backend.exports import export_lerobot, export_robomimic  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def test_list_and_detail_count_episodes_by_label(client, auth, factory):
     factory("episode", dataset="bottle-demos", label="success", steps=4)
     factory("episode", dataset="bottle-demos", label="discard", steps=6)
@@ -38,14 +30,6 @@ def test_export_format_is_checked(client, auth, factory):
     assert client.get("/api/v1/datasets/1/export").status_code == 401
 
 
-@pytest.mark.skipif(_exporters_ready(), reason="exporters are merged")
-def test_export_without_exporters_is_501(client, auth, factory):
-    factory("episode", dataset="d")
-    response = client.get("/api/v1/datasets/1/export", headers=auth["read"])
-    assert response.status_code == 501 and response.json()["error"]["message"] == "Dataset exporters are not available."
-
-
-@pytest.mark.skipif(not _exporters_ready(), reason="exporters (backend/exports) not merged yet")
 @pytest.mark.parametrize(("fmt", "media"), [("lerobot", "application/zip"), ("robomimic", "application/x-hdf5")])
 def test_export_downloads_a_file(client, auth, factory, fmt, media):
     factory("episode", dataset="d", label="success")
@@ -54,7 +38,6 @@ def test_export_downloads_a_file(client, auth, factory, fmt, media):
     assert response.headers["content-type"].startswith(media) and len(response.content) > 0
 
 
-@pytest.mark.skipif(not _exporters_ready(), reason="exporters (backend/exports) not merged yet")
 def test_export_of_a_dataset_without_exportable_episodes_is_409(client, auth, factory):
     factory("episode", dataset="d", status="aborted")
     response = client.get("/api/v1/datasets/1/export", headers=auth["read"])

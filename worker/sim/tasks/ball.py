@@ -19,7 +19,7 @@ class BallTask(Task):
     """``mode`` picks the ball model; the soft modes need PyBullet's (slower) deformable world."""
 
     name = "ball"
-    grasp_height = RADIUS + 0.008  # just above the equator, so the palm edge clears the table
+    grasp_height = RADIUS + 0.015  # above the equator, so the palm edge and little finger clear the table
     grasp_radius = RADIUS
     grasp_shift = 0.015  # cradle the ball toward the fingers, away from the wrist
     region = Region(x=(0.40, 0.52), y=(-0.12, 0.12), yaw=(-np.pi, np.pi))
