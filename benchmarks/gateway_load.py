@@ -116,7 +116,7 @@ async def _level(url: str, token: str, clients: int, rate: float, seconds: float
                         for o in outs)
     lat = np.concatenate([o["latencies"] for o in outs]) * 1000
     accepted = sum(len(stored[o["episode_id"]]["hand.seq"]) for o in outs)
-    return {"clients": clients, "offered_fps": clients * rate, "accepted_fps": round(accepted / seconds, 1),
+    return {"clients": clients, "offered_fps": clients * rate, "accepted_fps": round(accepted / wall, 1),
             "p50_ms": round(float(np.percentile(lat, 50)), 2), "p99_ms": round(float(np.percentile(lat, 99)), 2),
             "frames_lost": lost, "acked_not_stored": acked_missing, "errors": sum(len(o.get("errors", [])) for o in outs),
             "gateway_cpu_pct": round(100 * cpu / wall, 1), "wall_s": round(wall, 1)}

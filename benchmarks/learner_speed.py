@@ -5,7 +5,7 @@ auto-tuned temperature and a replay buffer pre-filled with the same random trans
 region is N gradient updates including batch sampling. Rounds alternate between the two so that load
 from other processes hits both alike; the table reports medians over rounds.
 
-    .venv/bin/python benchmarks/learner_speed.py --batch-size 256 --updates 200 --rounds 5 --threads 2
+    .venv/bin/python benchmarks/learner_speed.py       # 1 thread, batch 256 and 512 (add --threads 1 2)
 """
 
 import argparse
@@ -104,9 +104,9 @@ def _sb3(batch: int, fill: int, device, hidden: list[int]):
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--batch-size", type=int, nargs="+", default=[256, 512])
-    p.add_argument("--updates", type=int, default=200, help="gradient updates per timed round")
-    p.add_argument("--rounds", type=int, default=5, help="alternating rounds per learner (median reported)")
-    p.add_argument("--threads", type=int, default=2, help="torch.set_num_threads for both learners")
+    p.add_argument("--threads", type=int, nargs="+", default=[1], help="torch threads (each value runs both)")
+    p.add_argument("--updates", type=int, default=50, help="gradient updates per timed round")
+    p.add_argument("--rounds", type=int, default=7, help="alternating rounds per learner (median reported)")
     p.add_argument("--device", default="auto", help="auto picks CUDA when present")
     p.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
     p.add_argument("--fill", type=int, default=20_000, help="transitions pre-filled in each replay buffer")
@@ -117,56 +117,51 @@ def main(argv: list[str] | None = None) -> int:
 
     from worker.learn.runner import pick_device
 
-    torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     device = pick_device(args.device)
     rows = []
-    for batch in args.batch_size:
-        learners = {
-            "dexlab SAC": _ours("sac", batch, args.fill, device, args.hidden),
-            "SB3 SAC": _sb3(batch, args.fill, device, args.hidden),
-        }
-        if not args.no_cl:
-            learners["dexlab CL-SAC"] = _ours("cl-sac", batch, args.fill, device, args.hidden)
-        for run in learners.values():
-            run(20)  # warm-up
-        rates: dict[str, list[float]] = {name: [] for name in learners}
-        for _ in range(args.rounds):
-            for name, run in learners.items():
-                t = time.perf_counter()
-                run(args.updates)
-                rates[name].append(args.updates / (time.perf_counter() - t))
-        med = {name: statistics.median(r) for name, r in rates.items()}
-        rows.append(
-            {
-                "batch_size": batch,
-                "updates_per_s": med,
-                "all_rounds": rates,
-                "ratio_sac_vs_sb3": med["dexlab SAC"] / med["SB3 SAC"],
-            }
-        )
+    for threads in args.threads:
+        torch.set_num_threads(threads)
+        for batch in args.batch_size:
+            rows.append(_measure(args, device, threads, batch))
     print(
-        f"device={device} threads={torch.get_num_threads()} hidden={args.hidden} "
-        f"updates/round={args.updates} "
-        f"rounds={args.rounds} torch={torch.__version__}"
+        f"device={device} hidden={args.hidden} updates/round={args.updates} rounds={args.rounds} "
+        f"torch={torch.__version__} (median gradient updates per second)"
     )
     names = list(rows[0]["updates_per_s"])
-    print(f"{'batch':>6} | " + " | ".join(f"{n:>14}" for n in names) + " | ratio dexlab/SB3")
+    print(f"{'threads':>7} | {'batch':>5} | " + " | ".join(f"{n:>13}" for n in names) + " | dexlab/SB3")
     for row in rows:
-        cells = " | ".join(f"{row['updates_per_s'][n]:>10.1f} u/s" for n in names)
-        print(f"{row['batch_size']:>6} | {cells} | {row['ratio_sac_vs_sb3']:.2f}x")
+        cells = " | ".join(f"{row['updates_per_s'][n]:>9.1f} u/s" for n in names)
+        print(f"{row['threads']:>7} | {row['batch_size']:>5} | {cells} | {row['ratio_sac_vs_sb3']:>9.2f}x")
     print(
-        json.dumps(
-            {
-                "benchmark": "learner_speed",
-                "device": str(device),
-                "threads": torch.get_num_threads(),
-                "hidden": args.hidden,
-                "rows": rows,
-            }
-        )
+        json.dumps({"benchmark": "learner_speed", "device": str(device), "hidden": args.hidden, "rows": rows})
     )
     return 0
+
+
+def _measure(args, device, threads: int, batch: int) -> dict:
+    learners = {
+        "dexlab SAC": _ours("sac", batch, args.fill, device, args.hidden),
+        "SB3 SAC": _sb3(batch, args.fill, device, args.hidden),
+    }
+    if not args.no_cl:
+        learners["dexlab CL-SAC"] = _ours("cl-sac", batch, args.fill, device, args.hidden)
+    for run in learners.values():
+        run(10)  # warm-up
+    rates: dict[str, list[float]] = {name: [] for name in learners}
+    for _ in range(args.rounds):
+        for name, run in learners.items():
+            t = time.perf_counter()
+            run(args.updates)
+            rates[name].append(args.updates / (time.perf_counter() - t))
+    med = {name: statistics.median(r) for name, r in rates.items()}
+    return {
+        "threads": threads,
+        "batch_size": batch,
+        "updates_per_s": med,
+        "all_rounds": rates,
+        "ratio_sac_vs_sb3": med["dexlab SAC"] / med["SB3 SAC"],
+    }
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ JOINT_SETS: dict[str, tuple[int, list[int]]] = {
     "webxr25": (25, _NO_PALM),
     "arkit27": (27, _NO_PALM),
 }
+_INDEX = {name: np.array(index) for name, (_, index) in JOINT_SETS.items()}
 _MIDDLE_METACARPAL, _MIDDLE_PROXIMAL = 11, 12
 
 
@@ -41,8 +42,10 @@ def to_openxr26(joint_set: str, joints: Sequence[Joint], seq: int | None = None)
                             seq=seq)
     src = np.array([(*j["p"], *j["q"], j.get("r", 0.0)) for j in joints], dtype=np.float64)
     src_flags = np.array([j.get("flags", 15) for j in joints], dtype=np.int64)
+    if joint_set == "openxr26":
+        return src, src_flags
     if index[0] >= 0:
-        return src[index], src_flags[index]
+        return src[_INDEX[joint_set]], src_flags[_INDEX[joint_set]]
     rows = np.empty((NUM_JOINTS, 8))
     flags = np.empty(NUM_JOINTS, dtype=np.int64)
     rows[1:], flags[1:] = src[index[1:]], src_flags[index[1:]]

@@ -21,10 +21,14 @@ class _Column:
         self.data, self.n = np.zeros((capacity, *shape), dtype=dtype), 0
 
     def append(self, value: object) -> None:
+        self.data[self.next()] = value
+
+    def next(self) -> int:
+        """Index of a new zeroed row."""
         if self.n == len(self.data):
             self.data = np.concatenate([self.data, np.zeros_like(self.data)])
-        self.data[self.n] = value
         self.n += 1
+        return self.n - 1
 
     def array(self) -> np.ndarray:
         return self.data[: self.n].copy()
@@ -71,13 +75,15 @@ class EpisodeRecorder:
         left, right = hands.get("left"), hands.get("right")
         f["scalars"].append((seq, t_client_ns, t_server_ns, stale, head is not None, left is not None,
                              right is not None))
-        j, fl = f["joints"], f["flags"]
-        j.append(0.0)
-        fl.append(0)
-        for k, hand in enumerate((left, right)):
-            if hand is not None:
-                j.data[j.n - 1, k], fl.data[fl.n - 1, k] = hand
-        f["head"].append(0.0 if head is None else head)
+        i = f["joints"].next()
+        f["flags"].next()
+        if left is not None:
+            f["joints"].data[i, 0], f["flags"].data[i, 0] = left
+        if right is not None:
+            f["joints"].data[i, 1], f["flags"].data[i, 1] = right
+        h = f["head"].next()
+        if head is not None:
+            f["head"].data[h] = head
 
     def add_step(self, *, state: np.ndarray, action: np.ndarray, reward: float, done: bool,
                  info: dict[str, Any], t_server_ns: int, timestamp: float, extra_events: dict[str, bool]) -> None:

@@ -34,11 +34,12 @@ async def with_gateway(tmp_path: Path, client):  # noqa: ANN001, ANN201
 @pytest.mark.parametrize(("fast", "faults", "frame", "joint_set"), [
     (True, Faults(), "openxr", "openxr26"),
     (True, Faults(jitter_s=0.01, drop=0.05, reorder=0.05, tracking_loss=0.1), "unity", "mrtk2"),
-], ids=["fast-clean", "fast-faults-unity-mrtk2"])
+    (False, Faults(jitter_s=0.01, drop=0.02), "openxr", "webxr25"),
+], ids=["fast-clean", "fast-faults-unity-mrtk2", "realtime-webxr25"])
 def test_sim_headset_records_successful_demos(dexlab_env, make_token, tmp_path: Path, fast: bool, faults: Faults,
                                              frame: str, joint_set: str) -> None:  # noqa: ANN001
     token = make_token("write")
-    opts = HeadsetOptions(url="", token=token, task="bottle", dataset="e2e", episodes=2, fast=fast, faults=faults,
+    opts = HeadsetOptions(url="", token=token, task="bottle", dataset="e2e", episodes=2 if fast else 1, fast=fast, faults=faults,
                           frame=frame, joint_set=joint_set, encoding="json" if frame == "unity" else "msgpack")
 
     async def client(url: str):  # noqa: ANN202
@@ -53,7 +54,7 @@ def test_sim_headset_records_successful_demos(dexlab_env, make_token, tmp_path: 
 
     with session_scope() as session:
         episodes = select_training_episodes(session, "e2e")
-        assert len(episodes) == 2 and all(e.sim_success for e in episodes)
+        assert len(episodes) == opts.episodes and all(e.sim_success for e in episodes)
         arrays = load_episode_arrays(session, [episodes[0].id])[episodes[0].id]
     steps = episodes[0].num_steps
     assert arrays["observation.state"].shape == (steps, 20) and arrays["action"].shape == (steps, 8)

@@ -150,3 +150,5 @@ class PPO:
         for k, v in state["storage"].items():
             self.storage[k].copy_(v)
         self.pos = int(state["pos"])
+        if self.pos:  # the resumed run starts a fresh episode: do not bootstrap across the cut
+            self.storage["dones"][self.pos - 1] = 1.0

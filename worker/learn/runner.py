@@ -143,9 +143,9 @@ def run_training(
     checkpoint_dir = pathlib.Path(checkpoint_dir)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    norm = (
-        Normaliser(*demos.normalisation()) if cfg.obs_norm == "demos" and demos is not None else Normaliser()
-    )
+    if cfg.obs_norm == "demos" and demos is None:
+        raise ValueError("obs_norm='demos' needs demonstrations")
+    norm = Normaliser(*demos.normalisation()) if cfg.obs_norm == "demos" else Normaliser()
     stop = _Stopper(hooks)
     trainer = _build(algo, cfg, env_factory, seed, rng, norm, demos, dev, stop)
     session = _Session(

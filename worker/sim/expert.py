@@ -8,8 +8,9 @@ import gymnasium as gym
 import numpy as np
 
 PRE_GRASP_OFFSET = 0.12  # m back along the palm normal: the opposing thumb (0.107 m long) swings clear
+APPROACH_CLEARANCE = 0.03  # m above the pre-grasp at the end of the fast approach; lowered while opposing
 LIFT = 0.12  # m the wrist rises after closing
-# Phase lengths in control steps: approach, pre-grasp (thumb opposes), move in, close, lift.
+# Phase lengths in control steps: approach, pre-grasp (descend, thumb opposes), move in, close, lift.
 PHASES = (30, 8, 16, 12, 22)
 
 
@@ -60,11 +61,13 @@ class ScriptedExpert:
         pre = grasp_pos - PRE_GRASP_OFFSET * normal
         t, (a, p, m, c, _lift) = self.t, PHASES
         start_pos, start_quat = self._start
+        above = pre + np.array([0.0, 0.0, APPROACH_CLEARANCE])
         if t < a:
             u = _smooth((t + 1) / a)
-            return WristTarget(start_pos + u * (pre - start_pos), _slerp(start_quat, quat, u), 0.0, 0.0)
+            return WristTarget(start_pos + u * (above - start_pos), _slerp(start_quat, quat, u), 0.0, 0.0)
         if t < a + p:
-            return WristTarget(pre, quat, 0.0, _smooth((t - a + 1) / p))
+            u = _smooth((t - a + 1) / p)
+            return WristTarget(above + u * (pre - above), quat, 0.0, u)
         if t < a + p + m:
             u = _smooth((t - a - p + 1) / m)
             return WristTarget(pre + u * (grasp_pos - pre), quat, 0.0, 1.0)

@@ -11,6 +11,7 @@ from worker.sim.tasks.base import Region, Task
 RADIUS, MASS = 0.045, 0.15
 MODES = ("compliant", "fem", "spring")
 DEFAULT_MODE = "fem"
+COLOUR = [0.95, 0.45, 0.1, 1]
 # Compliant contact: a 0.15 kg ball under a ~4 N grip sinks a few millimetres (k = 2000 N/m).
 CONTACT_STIFFNESS, CONTACT_DAMPING = 2000.0, 40.0
 
@@ -19,7 +20,7 @@ class BallTask(Task):
     """``mode`` picks the ball model; the soft modes need PyBullet's (slower) deformable world."""
 
     name = "ball"
-    grasp_height = RADIUS + 0.015  # above the equator, so the palm edge and little finger clear the table
+    grasp_height = RADIUS + 0.008  # just above the equator, so the palm edge clears the table
     grasp_radius = RADIUS
     grasp_shift = 0.015  # cradle the ball toward the fingers, away from the wrist
     region = Region(x=(0.40, 0.52), y=(-0.12, 0.12), yaw=(-np.pi, np.pi))
@@ -39,7 +40,7 @@ class BallTask(Task):
         c = self.client
         if self.mode == "compliant":
             col = c.createCollisionShape(c.GEOM_SPHERE, radius=RADIUS)
-            vis = c.createVisualShape(c.GEOM_SPHERE, radius=RADIUS, rgbaColor=[0.95, 0.45, 0.1, 1])
+            vis = c.createVisualShape(c.GEOM_SPHERE, radius=RADIUS, rgbaColor=COLOUR)
             body = c.createMultiBody(MASS, col, vis, basePosition=[0.45, 0, RADIUS])
             c.changeDynamics(
                 body,
@@ -55,7 +56,7 @@ class BallTask(Task):
 
     def _load_soft(self, pos: list[float], quat: list[float]) -> int:
         fem = self.mode == "fem"
-        return self.client.loadSoftBody(
+        body = self.client.loadSoftBody(
             str(BALL_MESH),
             basePosition=pos,
             baseOrientation=quat,
@@ -74,6 +75,8 @@ class BallTask(Task):
             collisionMargin=0.002,
             useFaceContact=1,
         )
+        self.client.changeVisualShape(body, -1, rgbaColor=COLOUR)
+        return body
 
     def place(self, pos: np.ndarray, quat: np.ndarray) -> None:
         """Soft bodies are not covered by saveState/restoreState, so the 43-node mesh is rebuilt (~1.3 ms)."""

@@ -1,6 +1,6 @@
 import pathlib
 
-from fake_env import FakeGraspEnv, expert_episodes
+from learn_fake_env import FakeGraspEnv, expert_episodes
 
 from worker.learn.demos import Demonstrations
 from worker.learn.runner import run_training

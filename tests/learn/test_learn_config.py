@@ -1,3 +1,4 @@
+import pathlib
 import subprocess
 import sys
 
@@ -8,7 +9,7 @@ from worker.learn.config import ALGORITHMS, PRESETS, resolve_config
 
 def test_config_imports_without_torch():
     code = "import sys, worker.learn.config; assert 'torch' not in sys.modules, 'torch imported'"
-    subprocess.run([sys.executable, "-c", code], check=True, cwd=str(__import__("conftest").ROOT))
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=pathlib.Path(__file__).resolve().parents[2])
 
 
 @pytest.mark.parametrize("algo", ALGORITHMS)

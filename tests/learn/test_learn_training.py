@@ -3,7 +3,7 @@ import time
 import numpy as np
 import pytest
 import torch
-from helpers import RecordingHooks, train
+from learn_helpers import RecordingHooks, train
 
 from worker.learn.config import ALGORITHMS
 

@@ -1,7 +1,7 @@
 import math
 
 import numpy as np
-from fake_env import FakeGraspEnv, expert_action
+from learn_fake_env import FakeGraspEnv, expert_action
 
 from worker.learn.evaluation import convergence, evaluate, wilson_interval
 

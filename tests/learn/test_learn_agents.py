@@ -1,0 +1,76 @@
+import pathlib
+
+import pytest
+import torch
+
+from worker.learn import checkpoint
+from worker.learn.buffers import Batch
+from worker.learn.cl_sac import CLSAC
+from worker.learn.config import config_object, resolve_config
+from worker.learn.runner import run_training
+
+
+def _batch(n=16):
+    return Batch(
+        torch.randn(n, 20), torch.rand(n, 8) * 2 - 1, torch.randn(n), torch.randn(n, 20), torch.zeros(n)
+    )
+
+
+def test_cl_sac_update_with_same_state_negatives_and_bc_regulariser():
+    overrides = {
+        "hidden_sizes": [16, 16],
+        "cl_hidden_sizes": [16],
+        "cl_dim": 8,
+        "cl_same_state_negatives": 3,
+        "bc_reg_weight": 0.4,
+    }
+    agent = CLSAC(config_object(resolve_config("cl-sac", "fast", overrides)), 20, 8, torch.device("cpu"))
+    before = [p.clone() for p in agent.head.parameters()]
+    metrics = agent.update(_batch(), _batch())
+    assert {"losses/cl_loss", "diag/cl_accuracy", "losses/bc_reg_loss", "diag/q_scale"} <= set(metrics)
+    assert any(not torch.equal(a, b) for a, b in zip(before, agent.head.parameters(), strict=True))
+
+
+def test_critic_warmup_leaves_actor_and_alpha_untouched():
+    agent = CLSAC(
+        config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16]})), 20, 8, torch.device("cpu")
+    )
+    actor = [p.clone() for p in agent.actor.parameters()]
+    alpha = agent.log_alpha.detach().clone()
+    metrics = agent.update(_batch(), _batch(), update_actor=False)
+    assert "losses/actor_loss" not in metrics
+    assert all(torch.equal(a, b) for a, b in zip(actor, agent.actor.parameters(), strict=True))
+    assert torch.equal(alpha, agent.log_alpha.detach())
+
+
+def test_checkpoint_round_trips_modules_and_optimisers(tmp_path: pathlib.Path):
+    cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16]}))
+    agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
+    agent.update(_batch(), _batch())
+    checkpoint.save(tmp_path, 7, {"agent": agent.state_dict(), "note": [1, "x", None]})
+    step, state = checkpoint.load_latest(tmp_path)
+    fresh = CLSAC(cfg, 20, 8, torch.device("cpu"))
+    fresh.load_state_dict(state["agent"])
+    assert step == 7 and state["note"] == [1, "x", None]
+    for a, b in zip(agent.head.parameters(), fresh.head.parameters(), strict=True):
+        assert torch.equal(a, b)
+    opt_a, opt_b = agent.actor_opt.state_dict(), fresh.actor_opt.state_dict()
+    assert torch.equal(opt_a["state"][0]["exp_avg"], opt_b["state"][0]["exp_avg"])
+    assert not list(tmp_path.glob("*.pkl")) and {
+        p.name for p in (tmp_path / "ckpt_000000000007").iterdir()
+    } == {"state.safetensors", "state.json"}
+
+
+def test_algorithms_needing_demonstrations_refuse_to_start_without(tmp_path):
+    with pytest.raises(ValueError, match="needs demonstrations"):
+        run_training(
+            algo="cl-sac",
+            task="fake",
+            config={},
+            seed=0,
+            demos=None,
+            hooks=None,
+            checkpoint_dir=tmp_path,
+            device="cpu",
+            env_factory=lambda s: None,
+        )
