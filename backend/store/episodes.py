@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 from sqlalchemy import insert, select
+from sqlalchemy.dialects.postgresql import insert as pg_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session
 
 from backend.db.base import utcnow
@@ -18,12 +20,18 @@ STEP_KEYS = ("observation.state", "action", "next.reward", "next.done")
 
 
 def get_or_create_dataset(session: Session, name: str, task: str | None = None) -> Dataset:
-    """The dataset called `name`, created (empty) if it does not exist yet."""
-    dataset = session.scalar(select(Dataset).where(Dataset.name == name))
+    """The dataset called `name`, created (empty) if it does not exist yet.
+
+    Safe when several connections create the same new dataset at once: the insert ignores a
+    conflicting name and the row is read back.
+    """
+    query = select(Dataset).where(Dataset.name == name)
+    dataset = session.scalar(query)
     if dataset is None:
-        dataset = Dataset(name=name, task=task)
-        session.add(dataset)
-        session.flush()
+        dialect_insert = pg_insert if session.get_bind().dialect.name == "postgresql" else sqlite_insert
+        session.execute(dialect_insert(Dataset).values(name=name, task=task)
+                        .on_conflict_do_nothing(index_elements=["name"]))
+        dataset = session.scalar(query)
     return dataset
 
 
