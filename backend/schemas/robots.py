@@ -23,7 +23,7 @@ class RobotCreate(BaseModel):
 
 
 class DeploymentPublic(ORMModel):
-    """One push of a policy to a robot."""
+    """One push of a policy to a robot: pending -> active | failed; active -> superseded | rolled_back."""
 
     id: int
     robot_id: int
@@ -76,6 +76,24 @@ class DeploymentCreate(BaseModel):
 
     policy_id: int = Field(ge=1, le=2**63 - 1)
     eval_episodes: int = Field(default=10, ge=0, le=1000)
+    seed: int = Field(default=0, ge=0, le=2**31 - 1)
+
+
+class RollbackCreate(BaseModel):
+    """Roll back, then run `eval_episodes` seeded episodes of the re-activated policy."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    eval_episodes: int = Field(default=0, ge=0, le=1000)
+    seed: int = Field(default=0, ge=0, le=2**31 - 1)
+
+
+class EpisodesCreate(BaseModel):
+    """Run `n` more evaluation episodes (seeds seed..seed+n-1) of an active deployment on its robot."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    n: int = Field(ge=1, le=1000)
     seed: int = Field(default=0, ge=0, le=2**31 - 1)
 
 

@@ -1,15 +1,20 @@
 """Deployments: push a policy to a robot in a background thread and track the record's state.
 
-pending -> active (policy loaded) | failed; the newest active deployment of a robot is its current one;
-rolling back marks it rolled_back and pushes the previous deployment's policy again as a new record.
+pending -> active (the robot confirmed `policy_loaded`) | failed. A robot has at most one active
+deployment, its current one: when a push becomes active the one it replaces becomes superseded.
+Rolling back marks the current one rolled_back and pushes the previous deployment's policy again as a
+new record. Evaluation episodes run on the robot (`run_episodes`) and accumulate on the deployment.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
+from collections.abc import Callable
+from typing import Any, TypeVar
 
-from sqlalchemy import select
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from backend.db.base import utcnow
@@ -19,10 +24,15 @@ from backend.services.artifacts import read_weights
 from backend.services.robot_client import RobotClient, RobotError
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
+
+BUSY_WAIT_S = 120.0
+"""How long a push or an evaluation waits for the robot to finish another evaluation (`busy`)."""
+BUSY_POLL_S = 0.5
 
 
 def current_deployment(session: Session, robot_id: int) -> Deployment | None:
-    """The robot's newest active deployment."""
+    """The robot's active deployment (the newest, should two ever be active)."""
     return session.scalar(select(Deployment).where(Deployment.robot_id == robot_id,
                                                    Deployment.status == DeploymentStatus.active.value)
                           .order_by(Deployment.id.desc()).limit(1))
@@ -40,14 +50,22 @@ def create_deployment(session: Session, *, robot: RobotEndpoint, policy_id: int,
 
 def start_push(deployment_id: int, *, eval_episodes: int, seed: int) -> threading.Thread:
     """Push in a daemon thread so the request returns with `pending` at once."""
-    thread = threading.Thread(target=push, args=(deployment_id,), kwargs={"eval_episodes": eval_episodes,
-                              "seed": seed}, name=f"deploy-{deployment_id}", daemon=True)
+    return _start(push, deployment_id, f"deploy-{deployment_id}", eval_episodes=eval_episodes, seed=seed)
+
+
+def start_evaluation(deployment_id: int, *, n: int, seed: int) -> threading.Thread:
+    """Run `n` evaluation episodes of an active deployment in a daemon thread."""
+    return _start(evaluate, deployment_id, f"evaluate-{deployment_id}", n=n, seed=seed)
+
+
+def _start(target: Callable[..., None], deployment_id: int, name: str, **kwargs: int) -> threading.Thread:
+    thread = threading.Thread(target=target, args=(deployment_id,), kwargs=kwargs, name=name, daemon=True)
     thread.start()
     return thread
 
 
 def push(deployment_id: int, *, eval_episodes: int, seed: int) -> None:
-    """Send the policy; mark active or failed; then run and count evaluation episodes on the robot."""
+    """Send the policy; mark active (superseding the previous one) or failed; then run evaluation episodes."""
     with get_sessionmaker()() as session:
         deployment = session.get(Deployment, deployment_id)
         robot = session.get(RobotEndpoint, deployment.robot_id)
@@ -59,29 +77,84 @@ def push(deployment_id: int, *, eval_episodes: int, seed: int) -> None:
             return
         try:
             with RobotClient(robot.url, robot.token) as client:
-                client.load_policy(weights, policy.config)
-                deployment.status = DeploymentStatus.active.value
-                robot.status, robot.last_seen_at = "online", utcnow()
-                session.commit()
+                _seen(session, robot)
+                if policy.task and client.task and policy.task != client.task:
+                    _fail(session, deployment, robot, f"policy is for task {policy.task!r}, "
+                                                      f"the robot runs {client.task!r}")
+                    return
+                # the robot checks the registered sha256, so a corrupted artifact is refused there
+                _when_idle(lambda: client.load_policy(weights, policy.config, policy.sha256))
+                _activate(session, deployment, robot)
                 if eval_episodes > 0:
-                    _evaluate(session, client, deployment, eval_episodes, seed)
+                    _evaluate(session, client, deployment, policy, eval_episodes, seed)
         except RobotError as exc:
             if deployment.status == DeploymentStatus.pending.value:
                 _fail(session, deployment, robot, str(exc))
             else:
-                deployment.error = f"evaluation stopped: {exc}"
-                session.commit()
+                _evaluation_stopped(session, deployment, exc)
 
 
-def _evaluate(session: Session, client: RobotClient, deployment: Deployment, n: int, seed: int) -> None:
-    def on_episode(message: dict[str, object]) -> None:
+def evaluate(deployment_id: int, *, n: int, seed: int) -> None:
+    """Run `n` more evaluation episodes on the robot for an active deployment, adding to its counts."""
+    with get_sessionmaker()() as session:
+        deployment = session.get(Deployment, deployment_id)
+        robot = session.get(RobotEndpoint, deployment.robot_id)
+        policy = session.get(Policy, deployment.policy_id)
+        try:
+            with RobotClient(robot.url, robot.token) as client:
+                _seen(session, robot)
+                _evaluate(session, client, deployment, policy, n, seed)
+        except RobotError as exc:
+            _evaluation_stopped(session, deployment, exc)
+
+
+def _when_idle(call: Callable[[], T]) -> T:
+    """`call()`, retried while the robot answers `busy` (another evaluation), up to BUSY_WAIT_S."""
+    deadline = time.monotonic() + BUSY_WAIT_S
+    while True:
+        try:
+            return call()
+        except RobotError as exc:
+            if exc.code != "busy" or time.monotonic() > deadline:
+                raise
+        time.sleep(BUSY_POLL_S)
+
+
+def _activate(session: Session, deployment: Deployment, robot: RobotEndpoint) -> None:
+    session.execute(update(Deployment).where(Deployment.robot_id == robot.id, Deployment.id != deployment.id,
+                                             Deployment.status == DeploymentStatus.active.value)
+                    .values(status=DeploymentStatus.superseded.value, updated_at=utcnow()))
+    deployment.status, deployment.error = DeploymentStatus.active.value, None
+    session.commit()
+
+
+def _evaluate(session: Session, client: RobotClient, deployment: Deployment, policy: Policy, n: int,
+              seed: int) -> None:
+    """Count each streamed `episode_result`; the `run_summary` has the final word."""
+    base_episodes, base_successes = deployment.episodes, deployment.successes
+
+    def on_episode(message: dict[str, Any]) -> None:
         deployment.episodes += 1
         deployment.successes += int(bool(message.get("success")))
         session.commit()
 
-    result = client.run_episodes(n, seed, on_episode=on_episode)
-    if "episodes" in result and "successes" in result:
-        deployment.episodes, deployment.successes = int(result["episodes"]), int(result["successes"])
+    summary = _when_idle(lambda: client.run_episodes(n, seed, on_episode=on_episode))
+    deployment.episodes = base_episodes + int(summary["n"])
+    deployment.successes = base_successes + int(summary["successes"])
+    if summary.get("policy_sha256") != policy.sha256:
+        deployment.error = (f"the robot evaluated policy {str(summary.get('policy_sha256'))[:12]}, "
+                            f"not this deployment's {policy.sha256[:12]}")
+    session.commit()
+
+
+def _evaluation_stopped(session: Session, deployment: Deployment, exc: RobotError) -> None:
+    session.rollback()
+    deployment.error = f"evaluation stopped: {exc}"[:2000]
+    session.commit()
+
+
+def _seen(session: Session, robot: RobotEndpoint) -> None:
+    robot.status, robot.last_seen_at = "online", utcnow()
     session.commit()
 
 
@@ -96,4 +169,4 @@ def _fail(session: Session, deployment: Deployment, robot: RobotEndpoint, error:
 def robot_status(robot: RobotEndpoint, timeout: float = 5.0) -> dict[str, object]:
     """Ask the robot for `status`; raises RobotError when it does not answer."""
     with RobotClient(robot.url, robot.token, timeout=timeout) as client:
-        return client.status()
+        return {**client.status(), "welcome": {k: v for k, v in client.welcome.items() if k != "type"}}

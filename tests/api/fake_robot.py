@@ -1,63 +1,103 @@
-"""A fake robot endpoint speaking the robot protocol, for API and browser tests."""
+"""Real robot endpoints for tests (the name is historical: nothing here fakes the protocol).
+
+- `sim_robot()`: the `worker/robot` server (SimRobot on PyBullet) in this process, on its own event loop.
+- `robot_process()`: a `dexlab robot --task ...` subprocess.
+- `exported_policy()`: real safetensors weights + JSON config from `worker.learn.policy.export_policy`.
+
+Both servers authenticate with write-scope tokens of the test's database (`make_token("write")`).
+"""
 
 from __future__ import annotations
 
-import base64
-import hashlib
-import json
+import asyncio
+import socket
+import subprocess
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
-from websockets.sync.server import ServerConnection, serve
+from tests.utils.processes import dexlab_process, stop_process, wait_for
 
 
-class FakeRobot:
-    """Accepts `token`, checks sha256 on load_policy, succeeds on every other episode."""
+@dataclass
+class RobotEndpoint:
+    """Where a test robot listens."""
 
-    def __init__(self, token: str = "robot-secret") -> None:
-        self.token = token
-        self.loaded: list[str] = []
-        self.url = ""
+    url: str
+    port: int
 
-    def handle(self, ws: ServerConnection) -> None:
-        auth = json.loads(ws.recv())
-        if auth.get("type") != "auth" or auth.get("token") != self.token:
-            ws.send(json.dumps({"type": "auth_invalid", "message": "bad token"}))
-            return
-        ws.send(json.dumps({"type": "auth_ok"}))
-        for raw in ws:
-            msg = json.loads(raw)
-            reply: dict[str, object] = {"type": "result", "id": msg.get("id"), "ok": True}
-            if msg["type"] == "load_policy":
-                weights = base64.b64decode(msg["weights_b64"])
-                if hashlib.sha256(weights).hexdigest() != msg["sha256"]:
-                    reply = {"type": "error", "id": msg["id"], "error": {"code": "bad_sha256", "message": "sha256"}}
-                else:
-                    self.loaded.append(msg["sha256"])
-            elif msg["type"] == "run_episodes":
-                successes = 0
-                for i in range(msg["n"]):
-                    success = i % 2 == 0
-                    successes += success
-                    ws.send(json.dumps({"type": "episode", "id": msg["id"], "index": i, "success": success}))
-                reply.update(episodes=msg["n"], successes=successes)
-            elif msg["type"] == "status":
-                reply.update(state="ready" if self.loaded else "idle", policy_sha256=self.loaded[-1:] or None)
-            ws.send(json.dumps(reply))
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _listening(port: int) -> bool:
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+            return True
+    except OSError:
+        return False
 
 
 @contextmanager
-def fake_robot(token: str = "robot-secret") -> Iterator[FakeRobot]:
-    """Serve a FakeRobot on a free local port for the duration of the block."""
-    robot = FakeRobot(token)
-    with serve(robot.handle, "127.0.0.1", 0) as server:
-        port = server.socket.getsockname()[1]
-        robot.url = f"ws://127.0.0.1:{port}/v1/robot"
-        thread = threading.Thread(target=server.serve_forever, daemon=True)
-        thread.start()
+def sim_robot(task: str = "bottle") -> Iterator[RobotEndpoint]:
+    """Serve the real robot endpoint in a thread of this process for the duration of the block."""
+    from worker.robot.server import serve_robot
+
+    port = free_port()
+    loop = asyncio.new_event_loop()
+    stop = asyncio.Event()
+    failure: list[BaseException] = []
+
+    def main() -> None:
+        asyncio.set_event_loop(loop)
         try:
-            yield robot
+            loop.run_until_complete(serve_robot("127.0.0.1", port, task, stop))
+        except BaseException as exc:  # noqa: BLE001 - reported to the test below
+            failure.append(exc)
         finally:
-            server.shutdown()
-            thread.join(timeout=5)
+            loop.close()
+
+    thread = threading.Thread(target=main, name=f"robot-{port}", daemon=True)
+    thread.start()
+    wait_for(lambda: bool(failure) or _listening(port), timeout=30, what="the robot endpoint")
+    if failure:
+        raise RuntimeError(f"robot endpoint did not start: {failure[0]!r}")
+    try:
+        yield RobotEndpoint(url=f"ws://127.0.0.1:{port}/v1/robot", port=port)
+    finally:
+        loop.call_soon_threadsafe(stop.set)
+        thread.join(timeout=10)
+
+
+@contextmanager
+def robot_process(env: dict[str, str], log_dir: Path, task: str = "bottle") -> Iterator[RobotEndpoint]:
+    """Run `dexlab robot --task TASK` on a free port for the duration of the block."""
+    port = free_port()
+    log = log_dir / f"robot-{port}.log"
+    proc: subprocess.Popen[bytes] = dexlab_process(["robot", "--task", task, "--host", "127.0.0.1",
+                                                    "--port", str(port)], env, log)
+    try:
+        wait_for(lambda: proc.poll() is not None or _listening(port), timeout=60, what="dexlab robot")
+        if proc.poll() is not None:
+            raise RuntimeError(f"dexlab robot exited: {log.read_text()[-2000:]}")
+        yield RobotEndpoint(url=f"ws://127.0.0.1:{port}/v1/robot", port=port)
+    finally:
+        stop_process(proc)
+
+
+def exported_policy(seed: int = 0, hidden: int = 16) -> tuple[bytes, dict[str, Any]]:
+    """A small random ReLU MLP exported as the robot expects it (20 -> hidden -> 8, tanh output)."""
+    import torch
+
+    from worker.learn.policy import export_policy
+
+    generator = torch.Generator().manual_seed(seed)
+    layers = [(torch.randn(hidden, 20, generator=generator) * 0.1, torch.zeros(hidden)),
+              (torch.randn(8, hidden, generator=generator) * 0.1, torch.zeros(8))]
+    return export_policy(layers, algorithm="bc", output="tanh", extra={"test_seed": seed})

@@ -10,10 +10,11 @@ minimised by making all positive similarities equal, not high), so we use the Si
 cites: the denominator runs over sim(h_E(j), h_A(k)) for all k.
 
 Positives share their state, so a head that reads only the state already tells the positive from the
-batch negatives: the paper's loss then reaches ~0 without constraining the action (we measured
-accuracy 1.0 and L_CL ~ 0.01 while the actor drifted from the demos). ``cl_same_state_negatives = M``
-adds M negatives g(s_j, a_E_k) (another expert action at the same state) per row, which only an
-action-sensitive head can reject; 0 keeps the paper's form.
+batch negatives: the paper's loss then reaches ~0 without constraining the action. On BottleGrasp
+(15 scripted demos, 1500 steps) the paper's form kept accuracy ~1 while the demo-action MSE rose from
+0.003 after BC to ~0.9. ``cl_same_state_negatives = M`` adds M negatives g(s_j, a_E_k) (another expert
+action at the same state) per row, which only an action-sensitive head can reject (MSE ~0.3 with M = 8,
+<= 0.007 with M = 8 and xi4 = 5); 0, the default, keeps the paper's form.
 
 Q-normalisation: the +1000 success reward drives |Q| to ~5e4, beside which xi4 * L_CL (~ln B) is noise.
 With ``q_norm="mean_abs"`` the SAC term is divided by mean|Q(s, a_pi)| (detached, as in TD3+BC), which

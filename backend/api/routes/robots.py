@@ -14,16 +14,19 @@ from backend.schemas.robots import (
     DeploymentCreate,
     DeploymentPublic,
     DeploymentsPublic,
+    EpisodesCreate,
     RobotCreate,
     RobotHealth,
     RobotPublic,
     RobotsPublic,
+    RollbackCreate,
 )
 from backend.services import deployments as service
 from backend.services.robot_client import RobotError
 
 router = APIRouter(tags=["robots"], responses={403: {"model": ErrorResponse}, 404: {"model": ErrorResponse}})
 read = [Depends(require_scope(Scope.read))]
+write = [Depends(require_scope(Scope.write))]
 admin = [Depends(require_scope(Scope.admin))]
 
 
@@ -92,7 +95,7 @@ def robot_health(robot_id: PathId, session: SessionDep) -> RobotHealth:
         return RobotHealth(robot_id=robot.id, ok=False, status=robot.status, error=str(exc))
     robot.status, robot.last_seen_at = "online", utcnow()
     session.commit()
-    detail = {k: v for k, v in detail.items() if k not in ("type", "id")}
+    detail = {k: v for k, v in detail.items() if k != "type"}
     return RobotHealth(robot_id=robot.id, ok=True, status=robot.status, detail=detail)
 
 
@@ -114,7 +117,7 @@ def deploy_policy(robot_id: PathId, body: DeploymentCreate, session: SessionDep)
 
 @router.post("/robots/{robot_id}/rollback", response_model=DeploymentPublic, status_code=202,
              dependencies=admin, responses={409: {"model": ErrorResponse}})
-def rollback(robot_id: PathId, session: SessionDep, body: DeploymentCreate | None = None) -> DeploymentPublic:
+def rollback(robot_id: PathId, session: SessionDep, body: RollbackCreate | None = None) -> DeploymentPublic:
     """Mark the current deployment rolled_back and push the previous one's policy again."""
     robot = _get(session, robot_id)
     _no_push_in_flight(session, robot_id)
@@ -126,7 +129,8 @@ def rollback(robot_id: PathId, session: SessionDep, body: DeploymentCreate | Non
     session.commit()
     deployment = service.create_deployment(session, robot=robot, policy_id=previous.policy_id,
                                            previous_id=previous.previous_id)
-    service.start_push(deployment.id, eval_episodes=body.eval_episodes if body else 0, seed=body.seed if body else 0)
+    body = body or RollbackCreate()
+    service.start_push(deployment.id, eval_episodes=body.eval_episodes, seed=body.seed)
     return deployment_public(deployment)
 
 
@@ -146,4 +150,17 @@ def get_deployment(deployment_id: PathId, session: SessionDep) -> DeploymentPubl
     deployment = session.get(Deployment, deployment_id)
     if deployment is None:
         raise ApiError(404, "not_found", "Deployment not found.")
+    return deployment_public(deployment)
+
+
+@router.post("/deployments/{deployment_id}/episodes", response_model=DeploymentPublic, status_code=202,
+             dependencies=write, responses={409: {"model": ErrorResponse}})
+def run_deployment_episodes(deployment_id: PathId, body: EpisodesCreate, session: SessionDep) -> DeploymentPublic:
+    """Run `n` more evaluation episodes of the active deployment on its robot (counts accumulate)."""
+    deployment = session.get(Deployment, deployment_id)
+    if deployment is None:
+        raise ApiError(404, "not_found", "Deployment not found.")
+    if deployment.status != DeploymentStatus.active.value:
+        raise ApiError(409, "conflict", "Only the active deployment can run episodes.")
+    service.start_evaluation(deployment.id, n=body.n, seed=body.seed)
     return deployment_public(deployment)

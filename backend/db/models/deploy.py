@@ -13,11 +13,12 @@ from backend.db.base import Base, utcnow
 
 
 class DeploymentStatus(enum.StrEnum):
-    """pending -> active | failed; active -> rolled_back."""
+    """pending -> active | failed; active -> superseded (a newer push became active) | rolled_back."""
 
     pending = "pending"
     active = "active"
     failed = "failed"
+    superseded = "superseded"
     rolled_back = "rolled_back"
 
 

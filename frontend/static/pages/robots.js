@@ -1,4 +1,4 @@
-// Robots: register an endpoint, deploy a policy, roll back, live status and evaluation success rate.
+// Robots: register an endpoint, deploy a policy, run evaluation episodes, roll back; live status and success rate.
 import { api } from "../api.js";
 import { badge, escapeHtml, every, h, pct, showFieldErrors, when } from "./util.js";
 
@@ -41,13 +41,18 @@ export function robotsPage() {
             <div class="stats" data-current></div>
             <div class="toolbar" style="margin-top:10px"><select data-policy>${policyOptions || "<option disabled>no policies yet</option>"}</select>
               <label>eval episodes <input type="number" data-episodes value="10" min="0" max="1000" style="width:70px"></label>
-              <button class="primary" data-deploy>Deploy</button><button data-rollback>Roll back</button><span class="error" data-error></span></div>
+              <button class="primary" data-deploy>Deploy</button><button data-evaluate>Run episodes</button><button data-rollback>Roll back</button><span class="error" data-error></span></div>
             <table data-history></table></div>`);
           box.appendChild(card);
           rendered.set(robot.id, card);
           card.querySelector("[data-deploy]").addEventListener("click", () => act(card, `/robots/${robot.id}/deployments`,
             { policy_id: +card.querySelector("[data-policy]").value, eval_episodes: +card.querySelector("[data-episodes]").value }));
           card.querySelector("[data-rollback]").addEventListener("click", () => act(card, `/robots/${robot.id}/rollback`));
+          card.querySelector("[data-evaluate]").addEventListener("click", () => {
+            const id = card.dataset.current;
+            if (!id) { card.querySelector("[data-error]").textContent = "Nothing deployed."; return; }
+            act(card, `/deployments/${id}/episodes`, { n: Math.max(1, +card.querySelector("[data-episodes]").value) });
+          });
           card.querySelector("[data-health]").addEventListener("click", async () => {
             const out = await api(`/robots/${robot.id}/health`);
             card.querySelector("[data-health-out]").textContent = out.ok ? `ok: ${JSON.stringify(out.detail)}` : out.error;
@@ -56,12 +61,13 @@ export function robotsPage() {
         }
         card.querySelector("[data-status]").innerHTML = badge(robot.status);
         const c = robot.current;
+        card.dataset.current = c ? c.id : "";
         card.querySelector("[data-current]").innerHTML = c ? [["Deployed policy", `#${c.policy_id}`], ["Deployment", `#${c.id} ${badge(c.status)}`],
           ["Eval episodes", c.episodes], ["Success rate", pct(c.success_rate)], ["Since", when(c.created_at)]]
           .map(([k, v]) => `<div class="stat"><span>${k}</span><b>${v}</b></div>`).join("") : `<span class="muted">Nothing deployed.</span>`;
         const history = (await api(`/robots/${robot.id}/deployments`, { query: { limit: 5 } })).data;
         card.querySelector("[data-history]").innerHTML = `<tr><th>deployment</th><th>policy</th><th>status</th><th>episodes</th><th>success</th><th>error</th><th>updated</th></tr>` +
-          history.map((d) => `<tr data-deployment="${d.id}"><td>#${d.id}</td><td>#${d.policy_id}</td><td>${badge(d.status === "active" && d.id !== c?.id ? "superseded" : d.status)}</td><td>${d.episodes}</td>
+          history.map((d) => `<tr data-deployment="${d.id}"><td>#${d.id}</td><td>#${d.policy_id}</td><td>${badge(d.status)}</td><td>${d.episodes}</td>
             <td>${pct(d.success_rate)}</td><td class="error">${escapeHtml(d.error || "")}</td><td class="muted">${when(d.updated_at)}</td></tr>`).join("");
       }
     }
