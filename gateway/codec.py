@@ -7,19 +7,31 @@ from typing import Any
 
 import msgpack
 
+from gateway import hand_frames
 from gateway.errors import ProtocolError
-from gateway.protocol import CLIENT_ADAPTER, ClientMessage
+from gateway.hand_frames import HandFrameData
+from gateway.protocol import CLIENT_ADAPTER, ClientMessage, HandFrame
 
 
-def decode(raw: str | bytes) -> ClientMessage:
-    """Validate one frame: text is JSON (validated straight from the string), bytes are msgpack."""
+def decode(raw: str | bytes) -> ClientMessage | HandFrameData:
+    """Validate one frame: text is JSON (validated straight from the string), bytes are msgpack.
+
+    A `hand_frame` comes back as `HandFrameData` (its arrays), from the fast path when it has the plain
+    shape and from the pydantic model otherwise.
+    """
     if isinstance(raw, str):
-        return CLIENT_ADAPTER.validate_json(raw)
+        msg = CLIENT_ADAPTER.validate_json(raw)
+        return hand_frames.from_model(msg) if isinstance(msg, HandFrame) else msg
     try:
         obj = msgpack.unpackb(raw, raw=False, strict_map_key=True)
     except (ValueError, msgpack.UnpackException, TypeError) as exc:
         raise ProtocolError("invalid_format", f"not valid msgpack: {exc}"[:200]) from None
-    return CLIENT_ADAPTER.validate_python(obj)
+    if type(obj) is dict and obj.get("type") == "hand_frame":
+        fast = hand_frames.parse(obj)
+        if fast is not None:
+            return fast
+    msg = CLIENT_ADAPTER.validate_python(obj)
+    return hand_frames.from_model(msg) if isinstance(msg, HandFrame) else msg
 
 
 def encode(message: dict[str, Any], binary: bool) -> str | bytes:

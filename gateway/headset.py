@@ -129,7 +129,7 @@ class _Operator:
         _, _, terminated, truncated, info = self.env.step(np.asarray(state["action"], dtype=np.float32))
         self.step += 1
         if state["hold"] is None:
-            self.expert.t += 1
+            self.expert.advance()
         self.done, self.success = state["done"], bool(state["events"]["success"])
 
     def joints(self, now: float) -> list[dict[str, Any]]:

@@ -36,12 +36,18 @@ _MIDDLE_METACARPAL, _MIDDLE_PROXIMAL = 11, 12
 
 def to_openxr26(joint_set: str, joints: Sequence[Joint], seq: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(26, 8) float64 rows and (26,) flags in OpenXR order; raises on a count that does not match the set."""
+    from gateway.hand_frames import joint_arrays
+
+    return rows_to_openxr26(joint_set, *joint_arrays(joints), seq)
+
+
+def rows_to_openxr26(joint_set: str, src: np.ndarray, src_flags: np.ndarray,
+                     seq: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """`to_openxr26` of client-order (n, 8) rows and (n,) flags (what `hand_frames` decodes)."""
     count, index = JOINT_SETS[joint_set]
-    if len(joints) != count:
-        raise ProtocolError("joint_count", f"joint set {joint_set} has {count} joints, frame has {len(joints)}",
+    if len(src) != count:
+        raise ProtocolError("joint_count", f"joint set {joint_set} has {count} joints, frame has {len(src)}",
                             seq=seq)
-    src = np.array([(*j["p"], *j["q"], j.get("r", 0.0)) for j in joints], dtype=np.float64)
-    src_flags = np.array([j.get("flags", 15) for j in joints], dtype=np.int64)
     if joint_set == "openxr26":
         return src, src_flags
     if index[0] >= 0:

@@ -4,6 +4,8 @@ process, registered, deployed to, evaluated and rolled back over REST."""
 from __future__ import annotations
 
 import hashlib
+import io
+import zipfile
 from pathlib import Path
 
 from fastapi.testclient import TestClient
@@ -32,8 +34,10 @@ def test_trained_policy_deploys_to_a_robot_process_evaluates_and_rolls_back(
         tmp_path: Path) -> None:
     read, admin = auth["read"], auth["admin"]
     policy = train_tiny_bc_policy(client, auth["write"], dexlab_env, tmp_path)
-    weights = client.get(f"/api/v1/policies/{policy['id']}/download", headers=read)
-    assert weights.status_code == 200 and hashlib.sha256(weights.content).hexdigest() == policy["sha256"]
+    download = client.get(f"/api/v1/policies/{policy['id']}/download", headers=read)
+    assert download.status_code == 200
+    with zipfile.ZipFile(io.BytesIO(download.content)) as archive:
+        assert hashlib.sha256(archive.read("policy.safetensors")).hexdigest() == policy["sha256"]
     with robot_process(dexlab_env, tmp_path) as robot:
         registered = client.post("/api/v1/robots", headers=admin, json={
             "name": "sim-arm", "url": robot.url, "token": make_token("write"), "task": "bottle"})

@@ -76,9 +76,13 @@ class ScriptedExpert:
         u = _smooth((t - a - p - m - c + 1) / _lift)
         return WristTarget(grasp_pos + np.array([0.0, 0.0, u * LIFT]), quat, 1.0, 1.0)
 
+    def advance(self) -> None:
+        """Move on to the next step's target (for a client that streams `wrist_target()` itself)."""
+        self.t += 1
+
     def act(self, obs: np.ndarray | None = None) -> np.ndarray:
         """The 8-d action for this step (``obs`` is unused: the expert reads privileged state)."""
         target = self.wrist_target()
         q = self.env.robot.inverse_kinematics(target.position, target.quaternion_xyzw, iterations=2)
-        self.t += 1
+        self.advance()
         return self.env.action_from_targets(q, target.closure, target.opposition)

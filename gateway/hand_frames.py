@@ -1,0 +1,114 @@
+"""`hand_frame`, the hot path: validated straight from the decoded msgpack/JSON object into numpy arrays.
+
+At 50 headsets x 90 Hz x two hands the general pydantic path (validate into dicts and tuples, then copy
+them into arrays) was most of the gateway's CPU. `parse` checks the one shape every real client sends
+(exact Python types, no coercion) and builds the arrays in the same pass. Anything else, including every
+input pydantic would coerce (numeric strings, 15.0 for an int) or reject, returns None so that the caller
+falls back to `CLIENT_ADAPTER`: error codes, messages and coercions stay exactly pydantic's. The range,
+count and pose checks that follow (handlers.handle_hand_frame) are shared by both paths.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from gateway.protocol import HandFrame, Joint
+
+_FRAME_KEYS = frozenset(("type", "seq", "t_client_ns", "hands", "head"))
+_JOINT_KEYS = frozenset(("p", "q", "r", "flags"))
+_POSE_KEYS = frozenset(("p", "q"))
+_SIDES = frozenset(("left", "right"))
+_INT_LIMIT = 2**63
+_NUMBER_KINDS = "fib"  # float64, int64 or bool arrays: what pydantic's float accepts without coercing text
+
+
+class HandFrameData:
+    """A validated `hand_frame`: per side the client-order rows [p, q, r] (n, 8) and flags (n,)."""
+
+    __slots__ = ("seq", "t_client_ns", "hands", "head")
+    type = "hand_frame"
+
+    def __init__(self, seq: int, t_client_ns: int, hands: dict[str, tuple[np.ndarray, np.ndarray]],
+                 head: np.ndarray | None) -> None:
+        self.seq, self.t_client_ns, self.hands, self.head = seq, t_client_ns, hands, head
+
+
+def joint_arrays(joints: Sequence[Joint]) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 8) float64 rows and (n,) int64 flags of already-validated joints (the pydantic path)."""
+    rows = np.array([(*j["p"], *j["q"], j.get("r", 0.0)) for j in joints], dtype=np.float64).reshape(-1, 8)
+    return rows, np.array([j.get("flags", 15) for j in joints], dtype=np.int64)
+
+
+def from_model(msg: HandFrame) -> HandFrameData:
+    """The arrays of a frame pydantic validated."""
+    head = None if msg.head is None else np.array([*msg.head.p, *msg.head.q, 0.0])
+    return HandFrameData(msg.seq, msg.t_client_ns, {side: joint_arrays(hand["joints"])
+                                                    for side, hand in msg.hands.items()}, head)
+
+
+def _numbers(values: list[Any]) -> np.ndarray | None:
+    try:
+        arr = np.array(values)
+    except (ValueError, TypeError, OverflowError):
+        return None
+    return arr.astype(np.float64, copy=False) if arr.dtype.kind in _NUMBER_KINDS else None
+
+
+def _hand(hand: Any) -> tuple[np.ndarray, np.ndarray] | None:
+    if type(hand) is not dict or len(hand) != 1:
+        return None
+    joints = hand.get("joints")
+    if type(joints) is not list or not joints:
+        return None
+    rows, flags = [], []
+    for j in joints:
+        if type(j) is not dict or not j.keys() <= _JOINT_KEYS:
+            return None
+        p, q = j.get("p"), j.get("q")
+        if type(p) is not list or type(q) is not list or len(p) != 3 or len(q) != 4:
+            return None
+        rows.append((*p, *q, j.get("r", 0.0)))
+        flags.append(j.get("flags", 15))
+    arr = _numbers(rows)
+    if arr is None or arr.ndim != 2:
+        return None
+    try:
+        flag_arr = np.array(flags)
+    except (ValueError, TypeError, OverflowError):
+        return None
+    if flag_arr.dtype.kind not in "ib" or flag_arr.ndim != 1 or flag_arr.min() < 0 or flag_arr.max() > 15:
+        return None
+    return arr, flag_arr.astype(np.int64, copy=False)
+
+
+def parse(obj: dict[str, Any]) -> HandFrameData | None:
+    """The frame's arrays when `obj` (type hand_frame) is in the plain shape, else None (use pydantic)."""
+    if not obj.keys() <= _FRAME_KEYS:
+        return None
+    seq, t_client_ns, hands = obj.get("seq"), obj.get("t_client_ns"), obj.get("hands")
+    if type(seq) is not int or type(t_client_ns) is not int or type(hands) is not dict:
+        return None
+    if not (0 <= seq < _INT_LIMIT and 0 <= t_client_ns < _INT_LIMIT):
+        return None
+    out = {}
+    for side, hand in hands.items():
+        if side not in _SIDES:
+            return None
+        arrays = _hand(hand)
+        if arrays is None:
+            return None
+        out[side] = arrays
+    head = obj.get("head")
+    if head is not None:
+        if type(head) is not dict or head.keys() != _POSE_KEYS:
+            return None
+        p, q = head["p"], head["q"]
+        if type(p) is not list or type(q) is not list or len(p) != 3 or len(q) != 4:
+            return None
+        head = _numbers([*p, *q, 0.0])
+        if head is None:
+            return None
+    return HandFrameData(seq, t_client_ns, out, head)
