@@ -12,10 +12,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import tempfile
 import time
 import uuid
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 from sqlalchemy import (
@@ -25,13 +27,12 @@ from sqlalchemy import (
     LargeBinary,
     MetaData,
     Table,
-    create_engine,
     insert,
-    make_url,
     select,
-    text,
 )
 from sqlalchemy.orm import Session
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # for tests.utils (temporary databases)
 
 STEPS_PER_EPISODE = 100
 REWARD_TERMS = ("dist", "smooth", "succ", "pose")
@@ -129,17 +130,10 @@ def database(kind: str):  # noqa: ANN201
         with tempfile.TemporaryDirectory() as tmp:
             yield f"sqlite:///{tmp}/bench.sqlite"
         return
-    server = make_url(os.environ["DEXLAB_TEST_DATABASE_URL"]).set(drivername="postgresql+psycopg")
-    name = f"dexlab_bench_{uuid.uuid4().hex[:8]}"
-    admin = create_engine(server, isolation_level="AUTOCOMMIT")
-    with admin.connect() as conn:
-        conn.execute(text(f'CREATE DATABASE "{name}"'))
-    try:
-        yield server.set(database=name).render_as_string(hide_password=False)
-    finally:
-        with admin.connect() as conn:
-            conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
-        admin.dispose()
+    from tests.utils.stack import temporary_postgres_database
+
+    with temporary_postgres_database(os.environ["DEXLAB_TEST_DATABASE_URL"], prefix="dexlab_bench") as url:
+        yield url
 
 
 def main() -> None:

@@ -50,11 +50,14 @@ def from_model(msg: HandFrame) -> HandFrameData:
 
 
 def _numbers(values: list[Any]) -> np.ndarray | None:
+    """A flat float64 array of plain numbers, or None (text, None, nesting: left to pydantic)."""
     try:
         arr = np.array(values)
     except (ValueError, TypeError, OverflowError):
         return None
-    return arr.astype(np.float64, copy=False) if arr.dtype.kind in _NUMBER_KINDS else None
+    if arr.ndim != 1 or arr.dtype.kind not in _NUMBER_KINDS:
+        return None
+    return arr.astype(np.float64, copy=False)
 
 
 def _hand(hand: Any) -> tuple[np.ndarray, np.ndarray] | None:
@@ -63,25 +66,30 @@ def _hand(hand: Any) -> tuple[np.ndarray, np.ndarray] | None:
     joints = hand.get("joints")
     if type(joints) is not list or not joints:
         return None
-    rows, flags = [], []
-    for j in joints:
-        if type(j) is not dict or not j.keys() <= _JOINT_KEYS:
+    flat: list[Any] = []
+    try:
+        if not set().union(*joints) <= _JOINT_KEYS:  # unknown fields anywhere in the hand
             return None
-        p, q = j.get("p"), j.get("q")
-        if type(p) is not list or type(q) is not list or len(p) != 3 or len(q) != 4:
-            return None
-        rows.append((*p, *q, j.get("r", 0.0)))
-        flags.append(j.get("flags", 15))
-    arr = _numbers(rows)
-    if arr is None or arr.ndim != 2:
+        for j in joints:
+            p, q = j["p"], j["q"]
+            if type(p) is not list or type(q) is not list or len(p) != 3 or len(q) != 4:
+                return None
+            flat += p
+            flat += q
+            flat.append(j.get("r", 0.0))
+        flags = [j.get("flags", 15) for j in joints]
+    except (KeyError, TypeError, AttributeError):  # a joint that is not an object, p or q missing
+        return None
+    rows = _numbers(flat)
+    if rows is None:
         return None
     try:
         flag_arr = np.array(flags)
     except (ValueError, TypeError, OverflowError):
         return None
-    if flag_arr.dtype.kind not in "ib" or flag_arr.ndim != 1 or flag_arr.min() < 0 or flag_arr.max() > 15:
+    if flag_arr.ndim != 1 or flag_arr.dtype.kind not in "ib" or min(flags) < 0 or max(flags) > 15:
         return None
-    return arr, flag_arr.astype(np.int64, copy=False)
+    return rows.reshape(-1, 8), flag_arr.astype(np.int64, copy=False)
 
 
 def parse(obj: dict[str, Any]) -> HandFrameData | None:

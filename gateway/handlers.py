@@ -13,9 +13,10 @@ from backend.db.base import utcnow
 from gateway.connection import Connection, Episode
 from gateway.errors import CLOSE_POLICY, CLOSE_UNSUPPORTED, ProtocolError
 from gateway.frames import Calibration
-from gateway.joints import ORIENTATION_VALID, POSITION_VALID, to_openxr26
+from gateway.hand_frames import HandFrameData
+from gateway.joints import ORIENTATION_VALID, POSITION_VALID, rows_to_openxr26
 from gateway.protocol import (ACK_EVERY, HEARTBEAT_TIMEOUT_S, MAX_FRAME_AGE_S, MAX_MESSAGE_BYTES, MAX_POSITION_M,
-                              PROTOCOL_VERSION, QUAT_NORM_TOLERANCE, Calibrate, Clutch, EndEpisode, HandFrame,
+                              PROTOCOL_VERSION, QUAT_NORM_TOLERANCE, Calibrate, Clutch, EndEpisode,
                               Hello, Label, Ping, StartEpisode)
 from gateway.recorder import EpisodeRecorder
 from gateway.robot_session import FreshFrame, RobotSession
@@ -89,35 +90,41 @@ async def handle_start_episode(conn: Connection, msg: StartEpisode) -> None:
 
 
 def _check_pose(rows: np.ndarray, seq: int | None, flags: np.ndarray | None = None) -> None:
-    """NaN/inf, quaternions more than 1% off unit length, positions beyond MAX_POSITION_M."""
+    """NaN/inf, quaternions more than 1% off unit length, positions beyond MAX_POSITION_M.
+
+    Quaternion checks apply to rows whose flags have ORIENTATION_VALID, position checks to POSITION_VALID;
+    the flags are only looked at when some row fails (the common all-valid frame costs a few array ops).
+    """
     if not np.isfinite(rows).all():
         raise ProtocolError("non_finite", "NaN or infinite value in a pose", seq=seq)
     rows = rows.reshape(-1, rows.shape[-1])
-    norms = np.sqrt(np.einsum("ij,ij->i", rows[:, 3:7], rows[:, 3:7]))
-    bad_q, bad_p = np.abs(norms - 1.0) > QUAT_NORM_TOLERANCE, np.abs(rows[:, :3]).max(axis=1) > MAX_POSITION_M
-    if flags is not None:
-        bad_q &= (flags & ORIENTATION_VALID) != 0
-        bad_p &= (flags & POSITION_VALID) != 0
-    if bad_q.any():
+    quats = rows[:, 3:7]
+    bad_q = np.abs(np.sqrt(np.einsum("ij,ij->i", quats, quats)) - 1.0) > QUAT_NORM_TOLERANCE
+    if bad_q.any() and (flags is None or (bad_q & ((flags & ORIENTATION_VALID) != 0)).any()):
         raise ProtocolError("bad_quaternion", "a quaternion is more than 1% off unit length", seq=seq)
-    if bad_p.any():
+    bad_p = np.abs(rows[:, :3]).max(axis=1) > MAX_POSITION_M
+    if bad_p.any() and (flags is None or (bad_p & ((flags & POSITION_VALID) != 0)).any()):
         raise ProtocolError("out_of_range", f"a position is more than {MAX_POSITION_M} m from the origin", seq=seq)
 
 
-async def handle_hand_frame(conn: Connection, msg: HandFrame) -> None:
+async def handle_hand_frame(conn: Connection, msg: HandFrameData) -> None:
+    """Record a validated frame (codec.decode built its arrays); ack every ACK_EVERY accepted frames."""
     seq = msg.seq
     if seq == conn.last_seq:
         raise ProtocolError("duplicate_seq", f"frame {seq} was already received; ignored", seq=seq)
     if seq < conn.last_seq:
         raise ProtocolError("out_of_order", f"frame {seq} arrived after {conn.last_seq}; ignored", seq=seq)
     hello, t_server = conn.hello, conn.clock()
-    hands = {side: to_openxr26(hello.joint_set, hand["joints"], seq) for side, hand in msg.hands.items()}
-    if hands:
-        both = [h for h in hands.values()]
+    joint_set = hello.joint_set
+    hands = {side: rows_to_openxr26(joint_set, rows, flags, seq) for side, (rows, flags) in msg.hands.items()}
+    if len(hands) == 1:
+        rows, flags = next(iter(hands.values()))
+        _check_pose(rows[:, :7], seq, flags)
+    elif hands:
+        both = list(hands.values())
         _check_pose(np.concatenate([r for r, _ in both])[:, :7], seq, np.concatenate([f for _, f in both]))
-    head = None
-    if msg.head is not None:
-        head = np.array([*msg.head.p, *msg.head.q, 0.0])
+    head = msg.head
+    if head is not None:
         _check_pose(head[None, :7], seq)
     stale = conn.sync.age_s(msg.t_client_ns, t_server) > MAX_FRAME_AGE_S
     conn.last_seq = seq

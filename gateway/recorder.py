@@ -21,7 +21,8 @@ class _Column:
         self.data, self.n = np.zeros((capacity, *shape), dtype=dtype), 0
 
     def append(self, value: object) -> None:
-        self.data[self.next()] = value
+        i = self.next()  # first: growing replaces self.data (`self.data[self.next()]` wrote to the old one)
+        self.data[i] = value
 
     def next(self) -> int:
         """Index of a new zeroed row."""

@@ -5,10 +5,12 @@ from __future__ import annotations
 import math
 import re
 
+import httpx
 from playwright.sync_api import expect
 
-from tests.api.fake_robot import fake_robot
+from tests.api.fake_robot import exported_policy, robot_process
 from tests.browser.conftest import screenshot
+from tests.deploy.training import train_tiny_bc_policy
 from tests.utils.processes import start_worker, stop_process
 
 
@@ -101,35 +103,59 @@ def test_runs_table_compare_and_run_page(page_for, factory):
     screenshot(page, "run-detail")
 
 
-def test_register_robot_deploy_policy_and_see_it_active(page_for, factory):
-    factory("policy", name="cl-sac-bottle", weights=b"weights-1")
-    factory("policy", name="sac-bottle", weights=b"weights-2")
-    with fake_robot() as robot:
-        page = page_for("admin")
-        page.goto("/#/robots")
-        page.fill("input[name=name]", "sim-arm")
-        page.fill("input[name=url]", "http://wrong")
-        page.click("#register button")
-        expect(page.locator("[data-error-for=url]")).not_to_be_empty()
-        page.fill("input[name=url]", robot.url)
-        page.fill("input[name=token]", robot.token)
-        page.click("#register button")
-        card = page.locator("[data-robot]")
-        expect(card).to_have_count(1)
-        card.locator("[data-episodes]").fill("6")
-        card.locator("[data-deploy]").click()
-        expect(card.locator("[data-current]")).to_contain_text("active")
-        expect(card.locator("[data-current]")).to_contain_text("50%")
-        card.locator("[data-policy]").select_option(index=1)
-        card.locator("[data-deploy]").click()
-        expect(card.locator("[data-history] tr")).to_have_count(3)
-        expect(card.locator("[data-history] tr").nth(1)).to_contain_text("active")
-        card.locator("[data-rollback]").click()
-        expect(card.locator("[data-history]")).to_contain_text("rolled_back")
-        card.locator("[data-health]").click()
-        expect(card.locator("[data-health-out]")).to_contain_text("ok")
-        screenshot(page, "robots")
-    assert len(robot.loaded) == 3
+def test_register_robot_deploy_policy_and_see_it_active(page_for, live_server, factory, make_token, dexlab_env,
+                                                         tmp_path):
+    write = {"Authorization": f"Bearer {make_token('write')}"}
+    with httpx.Client(base_url=live_server, timeout=10) as api:
+        trained = train_tiny_bc_policy(api, write, dexlab_env, tmp_path)
+        weights, config = exported_policy(2)
+        other = factory("policy", name="random-mlp", algorithm="bc", weights=weights, config=config)
+        with robot_process(dexlab_env, tmp_path) as robot:
+            page = page_for("admin")
+            page.goto("/#/robots")
+            page.fill("input[name=name]", "sim-arm")
+            page.fill("input[name=url]", "http://wrong")
+            page.click("#register button")
+            expect(page.locator("[data-error-for=url]")).not_to_be_empty()
+            page.fill("input[name=url]", robot.url)
+            page.fill("input[name=token]", make_token("write"))
+            page.select_option("select[name=task]", "bottle")
+            page.click("#register button")
+            card = page.locator("[data-robot]")
+            expect(card).to_have_count(1)
+            current = card.locator("[data-current]")
+            card.locator("[data-policy]").select_option(str(trained["id"]))
+            card.locator("[data-episodes]").fill("6")
+            card.locator("[data-deploy]").click()
+            expect(current).to_contain_text("active")
+            expect(current).to_contain_text(f"#{trained['id']}")
+            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("6", timeout=30_000)
+            first = api.get("/api/v1/robots", headers=write).json()["data"][0]["current"]
+            assert first["policy_id"] == trained["id"] and first["episodes"] == 6
+            expect(current.locator(".stat", has_text="Success rate")).to_contain_text(
+                f"{100 * first['success_rate']:.0f}%")
+            card.locator("[data-policy]").select_option(str(other))
+            card.locator("[data-episodes]").fill("0")
+            card.locator("[data-deploy]").click()
+            history = card.locator("[data-history] tr")
+            expect(history).to_have_count(3)
+            expect(history.nth(1)).to_contain_text("active")
+            expect(history.nth(2)).to_contain_text("superseded")
+            card.locator("[data-rollback]").click()
+            expect(card.locator("[data-history]")).to_contain_text("rolled_back")
+            expect(history).to_have_count(4)
+            expect(history.nth(1)).to_contain_text("active")
+            expect(current).to_contain_text(f"#{trained['id']}")
+            card.locator("[data-episodes]").fill("4")
+            card.locator("[data-evaluate]").click()
+            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("4", timeout=30_000)
+            again = api.get("/api/v1/robots", headers=write).json()["data"][0]["current"]
+            assert again["policy_id"] == trained["id"] and again["episodes"] == 4
+            expect(current.locator(".stat", has_text="Success rate")).to_contain_text(
+                f"{100 * again['success_rate']:.0f}%")
+            card.locator("[data-health]").click()
+            expect(card.locator("[data-health-out]")).to_contain_text(f'"policy_sha256":"{trained["sha256"]}"')
+            screenshot(page, "robots")
 
 
 def test_datasets_label_and_episode_player(page_for, factory):

@@ -7,9 +7,10 @@ import time
 from pathlib import Path
 
 from backend.db.engine import get_sessionmaker
-from backend.db.models import Metric, Run, RunStatus
+from backend.db.models import Metric, RunStatus
 from backend.runs_service import create_run
 from tests.utils.processes import start_worker, stop_process, wait_for
+from tests.utils.runs import run_finished, run_row
 from worker.jobs.dispatch import send_run
 from worker.jobs.runs import request_cancel
 
@@ -22,21 +23,12 @@ def _queue_probe(steps: int, step_seconds: float) -> int:
         return run.id
 
 
-def _run(run_id: int) -> Run:
-    with get_sessionmaker()() as session:
-        return session.get(Run, run_id)
-
-
-def _finished(run_id: int) -> bool:
-    return RunStatus(_run(run_id).status).finished
-
-
 def test_probe_round_trips_through_a_real_worker(any_stack_env: dict[str, str], tmp_path: Path) -> None:
     worker = start_worker(any_stack_env, tmp_path, "w1")
     try:
         run_id = _queue_probe(steps=5, step_seconds=0.05)
-        wait_for(lambda: _finished(run_id), timeout=60, what="probe run to finish")
-        run = _run(run_id)
+        wait_for(lambda: run_finished(run_id), timeout=60, what="probe run to finish")
+        run = run_row(run_id)
         assert run.status == RunStatus.succeeded and run.progress == 1.0
         assert run.worker == "w1@test" and run.heartbeat_at is not None
         with get_sessionmaker()() as session:
@@ -50,13 +42,13 @@ def test_cancel_stops_a_running_run_within_five_seconds(any_stack_env: dict[str,
     worker = start_worker(any_stack_env, tmp_path, "w1")
     try:
         run_id = _queue_probe(steps=600, step_seconds=0.1)
-        wait_for(lambda: _run(run_id).status == RunStatus.running, timeout=60, what="run to start")
+        wait_for(lambda: run_row(run_id).status == RunStatus.running, timeout=60, what="run to start")
         with get_sessionmaker()() as session:
             request_cancel(session, run_id)
         asked = time.monotonic()
-        wait_for(lambda: _finished(run_id), timeout=10, what="run to stop")
+        wait_for(lambda: run_finished(run_id), timeout=10, what="run to stop")
         assert time.monotonic() - asked < 5.0
-        assert _run(run_id).status == RunStatus.cancelled
+        assert run_row(run_id).status == RunStatus.cancelled
     finally:
         stop_process(worker)
 
@@ -72,12 +64,12 @@ def test_run_of_a_killed_worker_is_picked_up_by_a_new_worker(any_stack_env: dict
                                                               tmp_path: Path) -> None:
     first = start_worker(any_stack_env, tmp_path, "w1")
     run_id = _queue_probe(steps=30, step_seconds=0.1)
-    wait_for(lambda: _run(run_id).current_step >= 3, timeout=60, what="run to make progress")
+    wait_for(lambda: run_row(run_id).current_step >= 3, timeout=60, what="run to make progress")
     stop_process(first, signal.SIGKILL)
     second = start_worker(any_stack_env, tmp_path, "w2")
     try:
-        wait_for(lambda: _finished(run_id), timeout=90, what="run to finish on the second worker")
-        run = _run(run_id)
+        wait_for(lambda: run_finished(run_id), timeout=90, what="run to finish on the second worker")
+        run = run_row(run_id)
         assert run.status == RunStatus.succeeded
         assert run.worker == "w2@test" and run.attempts == 2
         with get_sessionmaker()() as session:

@@ -13,6 +13,7 @@ from backend.db.engine import get_sessionmaker
 from backend.db.models import Evaluation, Metric, Policy, Run, RunStatus
 from backend.runs_service import create_training_run
 from tests.utils.processes import start_worker, stop_process, wait_for
+from tests.utils.runs import run_finished, run_row
 from worker.jobs.dispatch import send_run
 from worker.jobs.expert_dataset import record_expert_dataset
 from worker.jobs.runs import request_cancel
@@ -46,21 +47,12 @@ def _queue(algo: str, budget: int, dataset: str, **extra: object) -> int:
         return run.id
 
 
-def _run(run_id: int) -> Run:
-    with get_sessionmaker()() as session:
-        return session.get(Run, run_id)
-
-
-def _finished(run_id: int) -> bool:
-    return RunStatus(_run(run_id).status).finished
-
-
 def test_every_algorithm_trains_end_to_end_as_a_celery_job(demo_dataset: str, dexlab_env: dict[str, str],
                                                            tmp_path: Path) -> None:
     worker = start_worker(dexlab_env, tmp_path, "trainer")
     try:
         runs = {algo: _queue(algo, 100 if algo == "bc" else 300, demo_dataset) for algo in ALGORITHMS}
-        wait_for(lambda: all(_finished(r) for r in runs.values()), timeout=600, what="all runs to finish")
+        wait_for(lambda: all(run_finished(r) for r in runs.values()), timeout=600, what="all runs to finish")
     finally:
         stop_process(worker)
     with get_sessionmaker()() as session:
@@ -81,15 +73,15 @@ def test_killed_worker_run_resumes_from_checkpoint_without_duplicate_metrics(
         demo_dataset: str, dexlab_env: dict[str, str], tmp_path: Path) -> None:
     first = start_worker(dexlab_env, tmp_path, "w1")
     run_id = _queue("cl-sac", 1500, demo_dataset)
-    wait_for(lambda: _run(run_id).current_step >= 500, timeout=300, what="run to pass a checkpoint")
-    killed_at = _run(run_id).current_step
+    wait_for(lambda: run_row(run_id).current_step >= 500, timeout=300, what="run to pass a checkpoint")
+    killed_at = run_row(run_id).current_step
     stop_process(first, signal.SIGKILL)
     second = start_worker(dexlab_env, tmp_path, "w2")
     try:
-        wait_for(lambda: _finished(run_id), timeout=600, what="resumed run to finish")
+        wait_for(lambda: run_finished(run_id), timeout=600, what="resumed run to finish")
     finally:
         stop_process(second)
-    run = _run(run_id)
+    run = run_row(run_id)
     assert run.status == RunStatus.succeeded, run.error
     assert run.attempts == 2 and run.worker == "w2@test"
     with get_sessionmaker()() as session:
@@ -109,12 +101,12 @@ def test_cancel_stops_a_training_run_within_five_seconds(demo_dataset: str, dexl
     worker = start_worker(dexlab_env, tmp_path, "w1")
     try:
         run_id = _queue("sac", 50_000, demo_dataset)
-        wait_for(lambda: _run(run_id).current_step > 0, timeout=120, what="run to start stepping")
+        wait_for(lambda: run_row(run_id).current_step > 0, timeout=120, what="run to start stepping")
         with get_sessionmaker()() as session:
             request_cancel(session, run_id)
         asked = time.monotonic()
-        wait_for(lambda: _finished(run_id), timeout=15, what="run to stop")
+        wait_for(lambda: run_finished(run_id), timeout=15, what="run to stop")
         assert time.monotonic() - asked < 5.0
-        assert _run(run_id).status == RunStatus.cancelled
+        assert run_row(run_id).status == RunStatus.cancelled
     finally:
         stop_process(worker)

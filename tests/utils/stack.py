@@ -54,7 +54,7 @@ def stack_env(kind: str, tmp_path: Path) -> Iterator[dict[str, str]]:
         env["DEXLAB_RESULT_BACKEND"] = f"db+sqlite:///{tmp_path}/results.sqlite"
         yield env
         return
-    with _postgres_database() as url:
+    with temporary_postgres_database(os.environ["DEXLAB_TEST_DATABASE_URL"]) as url:
         env["DEXLAB_DATABASE_URL"] = url
         env["DEXLAB_BROKER_URL"] = _fresh_redis_url()
         env["DEXLAB_RESULT_BACKEND"] = env["DEXLAB_BROKER_URL"]
@@ -62,11 +62,12 @@ def stack_env(kind: str, tmp_path: Path) -> Iterator[dict[str, str]]:
 
 
 @contextmanager
-def _postgres_database() -> Iterator[str]:
+def temporary_postgres_database(server_url: str, prefix: str = "dexlab_t") -> Iterator[str]:
+    """URL of a new, empty database on the PostgreSQL server at `server_url`, dropped afterwards."""
     from sqlalchemy import create_engine, make_url, text
 
-    server = make_url(os.environ["DEXLAB_TEST_DATABASE_URL"]).set(drivername="postgresql+psycopg")
-    name = f"dexlab_t_{uuid.uuid4().hex[:12]}"
+    server = make_url(server_url).set(drivername="postgresql+psycopg")
+    name = f"{prefix}_{uuid.uuid4().hex[:12]}"
     admin = create_engine(server, isolation_level="AUTOCOMMIT")
     with admin.connect() as conn:
         conn.execute(text(f'CREATE DATABASE "{name}"'))
