@@ -1,7 +1,12 @@
-"""Calibrations remembered per device (`calibrate {use_stored: true}`), in one JSON file under data_dir."""
+"""Calibrations remembered per device (`calibrate {use_stored: true}`), in one JSON file under data_dir.
+
+Several gateway worker processes may share the file: updates take an exclusive `flock` on a lock file
+next to it, and each process writes its own temporary file before the atomic rename.
+"""
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import threading
@@ -28,10 +33,11 @@ class CalibrationStore:
         return None if entry is None else Calibration.from_pose(tuple(entry["p"]), tuple(entry["q"]))
 
     def store(self, device: str, calibration: Calibration) -> None:
-        with self._lock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with self._lock, open(self.path.with_suffix(".lock"), "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # other gateway workers: read-modify-write one at a time
             data = self._read()
             data[device] = calibration.as_pose()
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = self.path.with_suffix(".tmp")
+            tmp = self.path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(json.dumps(data, indent=2))
             os.replace(tmp, self.path)

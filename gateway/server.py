@@ -1,10 +1,21 @@
-"""`dexlab gateway`: serve the teleop protocol at ws://HOST:PORT/v1/teleop until SIGTERM/SIGINT."""
+"""`dexlab gateway`: serve the teleop protocol at ws://HOST:PORT/v1/teleop until SIGTERM/SIGINT.
+
+With `--workers N` (N > 1) the command is a supervisor: it starts N worker processes that each run
+their own asyncio server on the same port (`SO_REUSEPORT`: the kernel spreads new connections over
+them). A connection, and so its episode, lives in one worker; the workers share only the database and
+the calibration file. SIGTERM/SIGINT to the supervisor stops every worker (episodes in progress are
+saved as aborted) and it exits 0; if a worker dies, the supervisor stops the others and exits 1.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import gc
+import os
 import signal
+import subprocess
+import sys
+import time
 
 from websockets.asyncio.server import ServerConnection, serve
 from websockets.exceptions import ConnectionClosed
@@ -80,14 +91,27 @@ async def handle_socket(ws: ServerConnection, calibrations: CalibrationStore) ->
             writer.cancel()
 
 
-async def serve_gateway(host: str, port: int, calibrations: CalibrationStore, stop: asyncio.Event) -> None:
+async def serve_gateway(host: str, port: int, calibrations: CalibrationStore, stop: asyncio.Event,
+                        reuse_port: bool = False) -> None:
     async with serve(lambda ws: handle_socket(ws, calibrations), host, port, process_request=_reject_path,
-                     max_size=SOCKET_MAX_BYTES, compression=None, ping_interval=20, ping_timeout=20):
+                     max_size=SOCKET_MAX_BYTES, compression=None, ping_interval=20, ping_timeout=20,
+                     reuse_port=reuse_port or None):
         await stop.wait()
 
 
-def run(host: str, port: int) -> int:
+def run(host: str, port: int, workers: int = 1) -> int:
     """Serve until SIGTERM/SIGINT; episodes in progress are saved as aborted; returns 0."""
+    if workers > 1:
+        return supervise(host, port, workers)
+    return serve_forever(host, port)
+
+
+def serve_forever(host: str, port: int, reuse_port: bool = False, announce: bool = True,
+                  parent_pid: int | None = None) -> int:
+    """One gateway process: its own event loop and server until SIGTERM/SIGINT; returns 0.
+
+    A worker (`parent_pid` set) also stops when its supervisor is gone (killed without stopping it).
+    """
     from backend.config import get_settings
 
     calibrations = CalibrationStore(get_settings().data_dir / "calibrations.json")
@@ -99,8 +123,70 @@ def run(host: str, port: int) -> int:
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, stop.set)
-        print(f"gateway listening on ws://{host}:{port}{PATH}", flush=True)
-        await serve_gateway(host, port, calibrations, stop)
+        if parent_pid is not None:
+            asyncio.create_task(_watch_parent(parent_pid, stop))
+        await serve_gateway(host, port, calibrations, stop, reuse_port)
 
+    if announce:
+        print(f"gateway listening on ws://{host}:{port}{PATH}", flush=True)
     asyncio.run(main())
     return 0
+
+
+WORKER_STOP_TIMEOUT_S = 15.0
+
+
+async def _watch_parent(parent_pid: int, stop: asyncio.Event) -> None:
+    while os.getppid() == parent_pid:
+        await asyncio.sleep(1.0)
+    stop.set()
+
+
+def _worker_command(host: str, port: int) -> list[str]:
+    return [sys.executable, "-c", "import sys; from gateway.server import serve_forever; "
+            "sys.exit(serve_forever(sys.argv[1], int(sys.argv[2]), reuse_port=True, announce=False, "
+            "parent_pid=int(sys.argv[3])))", host, str(port), str(os.getpid())]
+
+
+def supervise(host: str, port: int, workers: int) -> int:
+    """Run `workers` gateway processes on one port until SIGTERM/SIGINT (0) or until one of them dies (1)."""
+    stopping = False
+
+    def on_signal(signum: int, frame: object) -> None:  # noqa: ARG001
+        nonlocal stopping
+        stopping = True
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
+    procs: list[subprocess.Popen[bytes]] = []
+    try:
+        for _ in range(workers):
+            procs.append(subprocess.Popen(_worker_command(host, port), env={**os.environ, "PYTHONUNBUFFERED": "1"}))
+        print(f"gateway listening on ws://{host}:{port}{PATH} ({workers} worker processes: "
+              f"{', '.join(str(p.pid) for p in procs)})", flush=True)
+        while not stopping and all(p.poll() is None for p in procs):
+            time.sleep(0.2)
+        failed = not stopping
+        if failed:
+            dead = [p for p in procs if p.poll() is not None]
+            print(f"gateway worker {dead[0].pid} exited with {dead[0].returncode}; stopping the others",
+                  file=sys.stderr, flush=True)
+    finally:
+        codes = _stop_workers(procs)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 1 if failed or any(codes) else 0
+
+
+def _stop_workers(procs: list[subprocess.Popen[bytes]]) -> list[int]:
+    """SIGTERM every live worker, wait for all (SIGKILL after WORKER_STOP_TIMEOUT_S); their exit codes."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    deadline = time.monotonic() + WORKER_STOP_TIMEOUT_S
+    for p in procs:
+        try:
+            p.wait(max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    return [p.returncode for p in procs]

@@ -1,4 +1,5 @@
-"""Robot endpoints: register (token kept, never returned), health, deploy a policy, roll back."""
+"""Robot endpoints: register (token kept, never returned), health, deploy a policy, run evaluation episodes,
+roll back."""
 
 from __future__ import annotations
 

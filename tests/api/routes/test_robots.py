@@ -85,8 +85,8 @@ def test_client_speaks_the_robot_protocol(robot, make_token):
         assert [e["seed"] for e in seen] == [7, 8, 9] and summary["n"] == 3
         assert summary["successes"] == sum(e["success"] for e in seen) and summary["policy_sha256"] == sha
         assert client.status()["policy_sha256"] == sha
-    with pytest.raises(RobotError, match="refused the token"):
-        RobotClient(robot.url, make_token("read")).__enter__()
+    with pytest.raises(RobotError, match="refused the token"), RobotClient(robot.url, make_token("read")):
+        pass
 
 
 def test_deploy_goes_active_counts_episodes_supersedes_and_rolls_back(client, auth, factory, robot, make_token):
