@@ -103,9 +103,9 @@ def _cpu_seconds(pid: int) -> float:
 async def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid: int) -> dict:
     hands = _hands()
     outs = [{} for _ in range(clients)]
-    cpu0, t0 = _cpu_seconds(pid), time.perf_counter()
+    cpu0, t0, gen0 = _cpu_seconds(pid), time.perf_counter(), time.process_time()
     await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, outs[k]) for k in range(clients)))
-    wall, cpu = time.perf_counter() - t0, _cpu_seconds(pid) - cpu0
+    wall, cpu, gen = time.perf_counter() - t0, _cpu_seconds(pid) - cpu0, time.process_time() - gen0
     from backend.db.engine import session_scope
     from backend.store.episodes import load_episode_arrays
 
@@ -119,7 +119,7 @@ async def _level(url: str, token: str, clients: int, rate: float, seconds: float
     return {"clients": clients, "offered_fps": clients * rate, "accepted_fps": round(accepted / wall, 1),
             "p50_ms": round(float(np.percentile(lat, 50)), 2), "p99_ms": round(float(np.percentile(lat, 99)), 2),
             "frames_lost": lost, "acked_not_stored": acked_missing, "errors": sum(len(o.get("errors", [])) for o in outs),
-            "gateway_cpu_pct": round(100 * cpu / wall, 1), "wall_s": round(wall, 1)}
+            "gateway_cpu_pct": round(100 * cpu / wall, 1), "gen_cpu_pct": round(100 * gen / wall, 1), "wall_s": round(wall, 1)}
 
 
 def main() -> None:

@@ -123,9 +123,10 @@ def serve_forever(host: str, port: int, reuse_port: bool = False, announce: bool
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, stop.set)
-        if parent_pid is not None:
-            asyncio.create_task(_watch_parent(parent_pid, stop))
+        watcher = None if parent_pid is None else asyncio.create_task(_watch_parent(parent_pid, stop))
         await serve_gateway(host, port, calibrations, stop, reuse_port)
+        if watcher is not None:
+            watcher.cancel()
 
     if announce:
         print(f"gateway listening on ws://{host}:{port}{PATH}", flush=True)
