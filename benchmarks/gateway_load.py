@@ -4,7 +4,12 @@ Starts `dexlab gateway` on a private SQLite database, runs each client count for
 reports accepted frames/s, p50/p99 ack latency, frames lost (every acknowledged frame must be in the
 database) and the gateway's CPU. Traffic goes only to 127.0.0.1.
 
-    .venv/bin/python benchmarks/gateway_load.py --clients 25,50,75,100 --seconds 8
+    .venv/bin/python benchmarks/gateway_load.py --clients 25,50,75,100 --seconds 8 [--workers 2] [--gen-procs 2]
+
+accepted_fps is stored frames over the streaming window (first frame sent to last frame sent, so
+connection setup and the episode saves do not dilute it); send_lag_ms is how far the generator itself
+fell behind its schedule (a starved generator, not a slow gateway); gen_cpu_pct is the generator's
+own CPU (all its processes); loadavg_* is the 1-minute load average around each level.
 """
 
 from __future__ import annotations
@@ -44,7 +49,8 @@ def _hands() -> dict:
     return out
 
 
-async def _client(url: str, token: str, k: int, rate: float, seconds: float, hands: dict, out: dict) -> None:
+async def _client(url: str, token: str, k: int, rate: float, seconds: float, hands: dict, out: dict,
+                  start_at: float) -> None:
     from websockets.asyncio.client import connect
 
     sent_at: dict[int, float] = {}
@@ -66,7 +72,7 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
             async for raw in ws:
                 msg = msgpack.unpackb(raw)
                 if msg["type"] == "ack":
-                    now = time.perf_counter()
+                    now = time.monotonic()
                     acked = msg["last_seq"]
                     latencies.append(now - sent_at.pop(acked))
                 elif msg["type"] == "episode_saved":
@@ -76,36 +82,75 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
                     out.setdefault("errors", []).append(msg["code"])
 
         task = asyncio.create_task(reader())
-        period, start = 1.0 / rate, time.perf_counter() + (k % 10) * 0.001
+        # Headsets are not in phase: client k starts k/N of a period after the common start.
+        period = 1.0 / rate
+        start = start_at + (k * 0.6180339887 % 1.0) * period
         n = int(seconds * rate)
         # The constant part of every frame is packed once; seq and t_client_ns are appended per frame.
         prefix = b"\x84" + msgpack.packb("type") + msgpack.packb("hand_frame") + msgpack.packb("hands") \
             + msgpack.packb(hands) + msgpack.packb("seq")
         t_key = msgpack.packb("t_client_ns")
+        lag = 0.0
         for seq in range(n):
-            delay = start + seq * period - time.perf_counter()
+            delay = start + seq * period - time.monotonic()
             if delay > 0:
                 await asyncio.sleep(delay)
-            sent_at[seq] = time.perf_counter()
+            else:
+                lag = max(lag, -delay)
+            sent_at[seq] = now = time.monotonic()
+            if seq == 0:
+                first = now
             await ws.send(prefix + msgpack.packb(seq) + t_key + msgpack.packb(time.time_ns()))
+        last = time.monotonic()
         await ws.send(msgpack.packb({"type": "end_episode"}))
-        await asyncio.wait_for(done.wait(), 30)
+        await asyncio.wait_for(done.wait(), 60)
         task.cancel()
-    out.update(sent=n, acked=acked, latencies=latencies, episode_id=saved["episode_id"],
-               saved_frames=saved["hand_frames"])
+    out.update(sent=n, acked=acked, latencies=np.array(latencies), episode_id=saved["episode_id"],
+               saved_frames=saved["hand_frames"], first=first, last=last, lag=lag)
 
 
 def _cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    """CPU time of `pid` and its child processes that are alive (gateway workers)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except FileNotFoundError:
+        return 0.0
+    own = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    try:
+        children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    except FileNotFoundError:
+        children = []
+    return own + sum(_cpu_seconds(int(c)) for c in children)
 
 
-async def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid: int) -> dict:
+async def _shard(url: str, token: str, ks: list[int], rate: float, seconds: float, start_at: float) -> list[dict]:
     hands = _hands()
-    outs = [{} for _ in range(clients)]
-    cpu0, t0, gen0 = _cpu_seconds(pid), time.perf_counter(), time.process_time()
-    await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, outs[k]) for k in range(clients)))
-    wall, cpu, gen = time.perf_counter() - t0, _cpu_seconds(pid) - cpu0, time.process_time() - gen0
+    outs = [{} for _ in ks]
+    await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, out, start_at) for k, out in zip(ks, outs)))
+    return outs
+
+
+def _run_shard(args: tuple) -> tuple[list[dict], float]:
+    """One generator process: its clients' results and its own CPU seconds."""
+    cpu0 = time.process_time()
+    outs = asyncio.run(_shard(*args))
+    return outs, time.process_time() - cpu0
+
+
+def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid: int, procs: int) -> dict:
+    from concurrent.futures import ProcessPoolExecutor
+
+    shards = [list(range(i, clients, procs)) for i in range(min(procs, clients))]
+    start_at = time.monotonic() + 1.0 + 0.02 * clients  # every client connected and in its episode by then
+    cpu0, t0 = _cpu_seconds(pid), time.monotonic()
+    if procs == 1:
+        results = [_run_shard((url, token, shards[0], rate, seconds, start_at))]
+    else:
+        with ProcessPoolExecutor(len(shards)) as pool:
+            results = list(pool.map(_run_shard, [(url, token, ks, rate, seconds, start_at) for ks in shards]))
+    wall, cpu = time.monotonic() - t0, _cpu_seconds(pid) - cpu0
+    outs = [o for shard, _ in results for o in shard]
+    gen = sum(c for _, c in results)
     from backend.db.engine import session_scope
     from backend.store.episodes import load_episode_arrays
 
@@ -116,10 +161,14 @@ async def _level(url: str, token: str, clients: int, rate: float, seconds: float
                         for o in outs)
     lat = np.concatenate([o["latencies"] for o in outs]) * 1000
     accepted = sum(len(stored[o["episode_id"]]["hand.seq"]) for o in outs)
-    return {"clients": clients, "offered_fps": clients * rate, "accepted_fps": round(accepted / wall, 1),
+    stream = max(o["last"] for o in outs) - min(o["first"] for o in outs)  # first frame sent .. last frame sent
+    return {"clients": clients, "offered_fps": clients * rate, "accepted_fps": round(accepted / stream, 1),
             "p50_ms": round(float(np.percentile(lat, 50)), 2), "p99_ms": round(float(np.percentile(lat, 99)), 2),
-            "frames_lost": lost, "acked_not_stored": acked_missing, "errors": sum(len(o.get("errors", [])) for o in outs),
-            "gateway_cpu_pct": round(100 * cpu / wall, 1), "gen_cpu_pct": round(100 * gen / wall, 1), "wall_s": round(wall, 1)}
+            "max_ms": round(float(lat.max()), 1), "send_lag_ms": round(1000 * max(o["lag"] for o in outs), 1),
+            "frames_lost": lost, "acked_not_stored": acked_missing,
+            "errors": sum(len(o.get("errors", [])) for o in outs),
+            "gateway_cpu_pct": round(100 * cpu / wall, 1), "gen_cpu_pct": round(100 * gen / wall, 1),
+            "stream_s": round(stream, 2), "wall_s": round(wall, 1)}
 
 
 def main() -> None:
@@ -127,6 +176,8 @@ def main() -> None:
     ap.add_argument("--clients", default="25,50,75,100", help="Comma-separated client counts.")
     ap.add_argument("--seconds", type=float, default=8.0, help="Streaming time per level (s).")
     ap.add_argument("--rate", type=float, default=90.0, help="Frames per second per headset.")
+    ap.add_argument("--workers", type=int, default=1, help="`dexlab gateway --workers N` (processes on one port).")
+    ap.add_argument("--gen-procs", type=int, default=1, help="Load-generator processes (clients split over them).")
     args = ap.parse_args()
     levels = [int(c) for c in args.clients.split(",")]
     if max(levels) > MAX_CLIENTS or args.seconds > MAX_SECONDS:
@@ -145,7 +196,8 @@ def main() -> None:
     with session_scope() as session:
         token = create_token(session, scope=Scope.write, name="load")[1]
     reset_engine_cache()  # hold no SQLite connection while the gateway writes
-    proc = subprocess.Popen([sys.executable, "-m", "backend.cli", "gateway"], cwd=REPO, env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "backend.cli", "gateway", "--workers", str(args.workers)],
+                            cwd=REPO, env=env,
                             stdout=open(tmp / "gateway.log", "wb"), stderr=subprocess.STDOUT)
     try:
         deadline = time.time() + 60
@@ -154,13 +206,18 @@ def main() -> None:
                 sys.exit("gateway did not start")
             time.sleep(0.2)
         url = f"ws://127.0.0.1:{port}/v1/teleop"
-        print(f"{os.cpu_count()} cores; {args.rate:.0f} Hz, two hands, msgpack, {args.seconds:.0f} s per level")
+        time.sleep(1.0 if args.workers > 1 else 0.0)  # every worker listening, not just the first
+        print(f"{os.cpu_count()} cores; {args.rate:.0f} Hz, two hands, msgpack, {args.seconds:g} s per level, "
+              f"gateway --workers {args.workers}, {args.gen_procs} generator process(es)")
         for clients in levels:
-            result = asyncio.run(_level(url, token, clients, args.rate, args.seconds, proc.pid))
+            load = os.getloadavg()
+            result = _level(url, token, clients, args.rate, args.seconds, proc.pid, args.gen_procs)
+            result["loadavg_before"], result["loadavg_after"] = round(load[0], 2), round(os.getloadavg()[0], 2)
             print(json.dumps(result), flush=True)
     finally:
         proc.terminate()
-        proc.wait(30)
+        if proc.wait(30) != 0:
+            print(f"gateway exited with {proc.returncode}", file=sys.stderr)
 
 
 if __name__ == "__main__":

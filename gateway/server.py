@@ -121,8 +121,15 @@ def serve_forever(host: str, port: int, reuse_port: bool = False, announce: bool
     async def main() -> None:
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
+
+        def on_signal(signum: int, frame: object) -> None:  # noqa: ARG001
+            if not loop.is_closed():  # a signal after shutdown (the supervisor's, after the group's) is moot
+                loop.call_soon_threadsafe(stop.set)
+
+        # signal.signal rather than loop.add_signal_handler: asyncio resets the latter to SIG_DFL when the
+        # loop closes, and a second SIGTERM then would kill a worker that already stopped cleanly.
         for sig in (signal.SIGTERM, signal.SIGINT):
-            loop.add_signal_handler(sig, stop.set)
+            signal.signal(sig, on_signal)
         watcher = None if parent_pid is None else asyncio.create_task(_watch_parent(parent_pid, stop))
         await serve_gateway(host, port, calibrations, stop, reuse_port)
         if watcher is not None:
@@ -144,7 +151,10 @@ async def _watch_parent(parent_pid: int, stop: asyncio.Event) -> None:
 
 
 def _worker_command(host: str, port: int) -> list[str]:
-    return [sys.executable, "-c", "import sys; from gateway.server import serve_forever; "
+    # A worker stopped while still importing has nothing to save: exit 0 at once rather than die of SIGTERM.
+    return [sys.executable, "-c", "import signal, sys; "
+            "[signal.signal(s, lambda *_: sys.exit(0)) for s in (signal.SIGTERM, signal.SIGINT)]; "
+            "from gateway.server import serve_forever; "
             "sys.exit(serve_forever(sys.argv[1], int(sys.argv[2]), reuse_port=True, announce=False, "
             "parent_pid=int(sys.argv[3])))", host, str(port), str(os.getpid())]
 
@@ -175,6 +185,8 @@ def supervise(host: str, port: int, workers: int) -> int:
         codes = _stop_workers(procs)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    if any(codes):
+        print(f"gateway worker exit codes: {codes}", file=sys.stderr, flush=True)
     return 1 if failed or any(codes) else 0
 
 

@@ -29,3 +29,58 @@ def test_service_stops_cleanly_and_refuses_a_taken_port(dexlab_env, tmp_path: Pa
     lines = (tmp_path / "second.log").read_text().strip().splitlines()
     assert lines[-1].startswith(f"error: DEXLAB_{setting}: port {port}") and "already in use" in lines[-1]
     assert stop_process(proc) == 0, (tmp_path / "first.log").read_text()
+
+
+def _children(pid: int) -> list[int]:
+    return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+
+
+def test_gateway_workers_share_the_port_and_stop_cleanly(dexlab_env, make_token, tmp_path: Path) -> None:  # noqa: ANN001
+    import asyncio
+    import json
+    import os
+
+    from websockets.asyncio.client import connect
+
+    port, token = free_port(), make_token("write")
+    env = {**dexlab_env, "DEXLAB_GATEWAY_PORT": str(port)}
+    proc = dexlab_process(["gateway", "--workers", "2"], env, tmp_path / "gateway.log")
+    wait_for(lambda: len(_children(proc.pid)) == 2 or proc.poll() is not None, timeout=30, what="2 workers")
+    workers = _children(proc.pid)
+    wait_for(lambda: _listening(port) or proc.poll() is not None, timeout=60, what="gateway to listen")
+
+    async def session(k: int) -> tuple[str, str]:
+        async with connect(f"ws://127.0.0.1:{port}/v1/teleop",
+                           additional_headers={"Authorization": f"Bearer {token}"}) as ws:
+            await ws.send(json.dumps({"type": "hello", "protocol": "1.0", "device": f"w-{k}",
+                                      "joint_set": "openxr26", "frame": "openxr", "rate_hz": 60}))
+            welcome = json.loads(await ws.recv())
+            await ws.send(json.dumps({"type": "ping"}))
+            return welcome["type"], json.loads(await ws.recv())["type"]
+
+    async def sessions() -> list[tuple[str, str]]:
+        return await asyncio.gather(*(session(k) for k in range(8)))
+
+    assert asyncio.run(sessions()) == [("welcome", "pong")] * 8
+    second = dexlab_process(["gateway", "--workers", "2"], env, tmp_path / "second.log")
+    assert second.wait(timeout=60) == 2  # the port is taken, even though the workers use SO_REUSEPORT
+    assert stop_process(proc) == 0, (tmp_path / "gateway.log").read_text()
+    for pid in workers:
+        wait_for(lambda pid=pid: not os.path.exists(f"/proc/{pid}"), timeout=10, what=f"worker {pid} to exit")
+
+
+def test_supervisor_sigterm_alone_stops_its_workers(dexlab_env, tmp_path: Path) -> None:  # noqa: ANN001
+    import os
+    import signal
+
+    port = free_port()
+    proc = dexlab_process(["gateway", "--workers", "2"], {**dexlab_env, "DEXLAB_GATEWAY_PORT": str(port)},
+                          tmp_path / "gateway.log")
+    wait_for(lambda: len(_children(proc.pid)) == 2 or proc.poll() is not None, timeout=30, what="2 workers")
+    workers = _children(proc.pid)
+    wait_for(lambda: _listening(port) or proc.poll() is not None, timeout=60, what="gateway to listen")
+    os.kill(proc.pid, signal.SIGTERM)  # only the supervisor, not its process group
+    assert proc.wait(timeout=30) == 0, (tmp_path / "gateway.log").read_text()
+    for pid in workers:
+        wait_for(lambda pid=pid: not os.path.exists(f"/proc/{pid}"), timeout=10, what=f"worker {pid} to exit")
+    assert not _listening(port)

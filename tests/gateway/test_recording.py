@@ -91,3 +91,26 @@ def test_calibration_is_stored_per_device(tmp_path) -> None:  # noqa: ANN001
     replies = run(scenario())
     assert replies[0]["transform"]["p"] == [1.0, 2.0, 3.0]
     assert replies[1]["code"] == "invalid_message"
+
+
+def test_long_episode_keeps_every_frame(dexlab_env) -> None:  # noqa: ANN001
+    """Past the recorder's first 1024-row buffer (11 s at 90 Hz): no frame is lost or misaligned."""
+    import msgpack
+
+    n = 2100
+
+    async def scenario() -> dict:
+        h = Harness()
+        await h.feed(msgpack.packb(hello()),
+                     msgpack.packb({"type": "start_episode", "dataset": "rec", "task": "bottle", "control": "none"}))
+        base = frame(0)
+        for start in range(0, n, 300):
+            await h.feed(*(msgpack.packb({**base, "seq": i, "t_client_ns": 1000 + i}) for i in range(start, start + 300)))
+        saved = (await h.feed(msgpack.packb({"type": "end_episode"})))[-1]
+        assert h.errors() == [] and saved["hand_frames"] == n
+        return saved
+
+    arrays = _arrays(run(scenario())["episode_id"])
+    assert arrays["hand.seq"].tolist() == list(range(n))
+    assert arrays["hand.t_client_ns"].tolist() == [1000 + i for i in range(n)]
+    assert arrays["hand.right.present"].all() and arrays["hand.right.joints"].shape == (n, 26, 8)

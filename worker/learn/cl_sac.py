@@ -22,8 +22,6 @@ leaves the SAC gradient's direction and the critic untouched and keeps xi4 meani
 trained jointly with the actor (one backward, one Adam over both) and is not part of the exported policy.
 """
 
-import itertools
-
 import torch
 import torch.nn.functional as F
 
@@ -63,7 +61,14 @@ class CLSAC(SAC):
         self.needs_expert_batch = True
         self.head = ProjectionHead(obs_dim, act_dim, cfg.cl_hidden_sizes, cfg.cl_dim).to(device)
         # joint training: one optimiser over actor and head, both driven by the same backward pass
-        self.actor_opt = adam(itertools.chain(self.actor.parameters(), self.head.parameters()), cfg.lr)
+        # (the head at lr, the actor at actor_lr: the head starts from scratch, the actor from BC)
+        self.actor_opt = adam(
+            [
+                {"params": list(self.actor.parameters()), "lr": self.actor_lr},
+                {"params": list(self.head.parameters()), "lr": cfg.lr},
+            ],
+            cfg.lr,
+        )
 
     def auxiliary_loss(self, expert: Batch | None) -> tuple[torch.Tensor | None, dict[str, torch.Tensor]]:
         """xi4 * L_CL (eq. 11) on an expert batch, plus the optional BC regulariser of BC+SAC."""

@@ -112,6 +112,10 @@ class BCSACConfig(SACConfig):
     """Fraction of every SAC batch drawn from the never-evicted demonstration buffer."""
     critic_warmup_updates: int = 2_000
     """Critic-only updates after BC before the actor and alpha start to move."""
+    actor_lr: float | None = None
+    """Adam learning rate of the actor in Phase 2 (None = lr). Adam's first steps move every weight by
+    ~lr whatever the gradient, so 7.3e-4 right after BC shifts the cloned policy (demo MSE 0.001 -> 0.03
+    within two updates on BottleGrasp); fine-tuning wants a smaller one."""
     bc_reg_weight: float = 0.0
     """Weight of a TD3+BC-style MSE to the demo actions in the actor loss (0 = off, as in the paper)."""
     expert_batch_size: int = 256
@@ -234,6 +238,7 @@ _POSITIVE = {
     "updates_per_step",
     "keep_checkpoints",
     "lr",
+    "actor_lr",
     "bc_lr",
     "cl_temperature",
     "awac_lambda",

@@ -29,7 +29,8 @@ class SAC:
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.log_alpha = torch.tensor(math.log(cfg.alpha), device=device, requires_grad=cfg.autotune)
         self.target_entropy = -float(act_dim) if cfg.target_entropy is None else cfg.target_entropy
-        self.actor_opt = adam(self.actor.parameters(), cfg.lr)
+        self.actor_lr = getattr(cfg, "actor_lr", None) or cfg.lr
+        self.actor_opt = adam(self.actor.parameters(), self.actor_lr)
         self.critic_opt = adam(self.critic.parameters(), cfg.lr)
         self.alpha_opt = adam([self.log_alpha], cfg.lr) if cfg.autotune else None
         self.needs_expert_batch = getattr(cfg, "bc_reg_weight", 0.0) > 0
