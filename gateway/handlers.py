@@ -15,9 +15,22 @@ from gateway.errors import CLOSE_POLICY, CLOSE_UNSUPPORTED, ProtocolError
 from gateway.frames import Calibration
 from gateway.hand_frames import HandFrameData
 from gateway.joints import ORIENTATION_VALID, POSITION_VALID, rows_to_openxr26
-from gateway.protocol import (ACK_EVERY, HEARTBEAT_TIMEOUT_S, MAX_FRAME_AGE_S, MAX_MESSAGE_BYTES, MAX_POSITION_M,
-                              PROTOCOL_VERSION, QUAT_NORM_TOLERANCE, Calibrate, Clutch, EndEpisode,
-                              Hello, Label, Ping, StartEpisode)
+from gateway.protocol import (
+    ACK_EVERY,
+    HEARTBEAT_TIMEOUT_S,
+    MAX_FRAME_AGE_S,
+    MAX_MESSAGE_BYTES,
+    MAX_POSITION_M,
+    PROTOCOL_VERSION,
+    QUAT_NORM_TOLERANCE,
+    Calibrate,
+    Clutch,
+    EndEpisode,
+    Hello,
+    Label,
+    Ping,
+    StartEpisode,
+)
 from gateway.recorder import EpisodeRecorder
 from gateway.robot_session import FreshFrame, RobotSession
 

@@ -138,6 +138,9 @@ def serve_forever(host: str, port: int, reuse_port: bool = False, announce: bool
     if announce:
         print(f"gateway listening on ws://{host}:{port}{PATH}", flush=True)
     asyncio.run(main())
+    if parent_pid is not None:  # a worker has stopped: the supervisor's SIGTERM may still come (Python's
+        for sig in (signal.SIGTERM, signal.SIGINT):  # exit restores SIG_DFL for Python-level handlers)
+            signal.signal(sig, signal.SIG_IGN)
     return 0
 
 

@@ -17,7 +17,7 @@ def register(app: typer.Typer) -> None:
 def gateway(host: str = typer.Option("", help="Bind address (default DEXLAB_API_HOST)."),
             port: int = typer.Option(0, help="Port (default DEXLAB_GATEWAY_PORT)."),
             workers: int = typer.Option(1, "--workers", min=1, max=64,
-                                        help="Gateway processes sharing the port (SO_REUSEPORT); 1 = this one.")) -> None:
+                                        help="Gateway processes sharing the port (SO_REUSEPORT).")) -> None:
     """Serve the AR teleop protocol at ws://HOST:PORT/v1/teleop until Ctrl-C / SIGTERM."""
     from backend.config import get_settings
     from backend.db.engine import check_database, get_engine

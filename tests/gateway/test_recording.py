@@ -105,7 +105,8 @@ def test_long_episode_keeps_every_frame(dexlab_env) -> None:  # noqa: ANN001
                      msgpack.packb({"type": "start_episode", "dataset": "rec", "task": "bottle", "control": "none"}))
         base = frame(0)
         for start in range(0, n, 300):
-            await h.feed(*(msgpack.packb({**base, "seq": i, "t_client_ns": 1000 + i}) for i in range(start, start + 300)))
+            await h.feed(*(msgpack.packb({**base, "seq": i, "t_client_ns": 1000 + i})
+                           for i in range(start, start + 300)))
         saved = (await h.feed(msgpack.packb({"type": "end_episode"})))[-1]
         assert h.errors() == [] and saved["hand_frames"] == n
         return saved

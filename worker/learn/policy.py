@@ -1,8 +1,9 @@
 """Exported policies: an MLP's weights as safetensors bytes plus a JSON config; loading never unpickles.
 
 Only the deterministic action path is exported (obs -> normalise -> MLP -> tanh or clip); critics, the
-projection head, the log-std head and optimiser state stay behind. ``LoadedPolicy`` runs in numpy, so the
-robot endpoint needs neither torch nor the training code.
+projection head, the log-std head and optimiser state stay behind. ``LoadedPolicy`` computes actions in
+numpy (no torch calls, no network classes), but this module imports torch at module level for
+``export_policy``, so importing it, even just for ``LoadedPolicy``, still needs torch installed.
 """
 
 import hashlib
