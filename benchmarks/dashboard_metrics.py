@@ -32,6 +32,7 @@ def main() -> None:
     os.environ.update(DEXLAB_DATABASE_URL=f"sqlite:///{tmp}/bench.sqlite", DEXLAB_DATA_DIR=str(tmp / "data"),
                       DEXLAB_BROKER_URL=f"sqla+sqlite:///{tmp}/broker.sqlite", DEXLAB_SECRET_KEY="bench")
     from fastapi.testclient import TestClient
+
     from backend.api.main import create_app
     from backend.db import migrate
     from backend.db.engine import session_scope

@@ -126,7 +126,8 @@ def _cpu_seconds(pid: int) -> float:
 async def _shard(url: str, token: str, ks: list[int], rate: float, seconds: float, start_at: float) -> list[dict]:
     hands = _hands()
     outs = [{} for _ in ks]
-    await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, out, start_at) for k, out in zip(ks, outs, strict=True)))
+    await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, out, start_at)
+                           for k, out in zip(ks, outs, strict=True)))
     return outs
 
 

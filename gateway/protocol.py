@@ -6,11 +6,10 @@ dicts built by `server_message`, documented by the `Server*` models (used for th
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
-
-from typing_extensions import NotRequired, TypedDict
+from typing import Annotated, Any, Literal, NotRequired
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
+from typing_extensions import TypedDict
 
 PROTOCOL_VERSION = "1.0"
 PATH = "/v1/teleop"

@@ -101,7 +101,10 @@ class RobotSession:
             if self.done:
                 return
             hold = self._hold_reason(now_ns)
-            action = self.retargeter.hold_action() if hold else self.retargeter.action(hand_command(self.latest.base_rows()))
+            if hold:
+                action = self.retargeter.hold_action()
+            else:
+                action = self.retargeter.action(hand_command(self.latest.base_rows()))
             state = self.obs
             obs, reward, terminated, truncated, info = await asyncio.to_thread(self.env.step, action)
             t_ns = self.clock()

@@ -68,7 +68,8 @@ async def handle_socket(ws: ServerConnection, calibrations: CalibrationStore) ->
             pass
 
     conn = Connection(send=send, close=lambda code, reason: ws.close(code, reason),
-                      authenticate=authenticate_token, header_token=bearer_token(ws.request.headers.get("Authorization")),
+                      authenticate=authenticate_token,
+                      header_token=bearer_token(ws.request.headers.get("Authorization")),
                       calibrations=calibrations)
     writer = asyncio.create_task(conn.writer())
     try:
