@@ -40,7 +40,8 @@ def test_sim_headset_records_successful_demos(dexlab_env, make_token, tmp_path: 
                                              frame: str, joint_set: str) -> None:  # noqa: ANN001
     token = make_token("write")
     opts = HeadsetOptions(url="", token=token, task="bottle", dataset="e2e", episodes=2 if fast else 1, fast=fast,
-                          faults=faults, frame=frame, joint_set=joint_set, encoding="json" if frame == "unity" else "msgpack")
+                          faults=faults, frame=frame, joint_set=joint_set,
+                          encoding="json" if frame == "unity" else "msgpack")
 
     async def client(url: str):  # noqa: ANN202
         opts.url = url
