@@ -222,7 +222,18 @@ _PAPER = {
     "critic_warmup_updates": 5_000,
     "offline_updates": 10_000,
 }
-_FAST = {"batch_size": 256, "total_env_steps": 30_000, "eval_every": 5_000, "eval_episodes": 20}
+_FAST = {
+    "batch_size": 256,
+    "total_env_steps": 30_000,
+    "eval_every": 5_000,
+    "eval_episodes": 20,
+    # BC+SAC / CL-SAC fine-tuning (deviations from the paper, measured on BottleGrasp, 15 demos): with
+    # log-std -1 the BC policy's stochastic rollouts succeed 0/10 (deterministic 4/10; -3: 2/10 with
+    # raw noise, 60-100% in the runner's collection), and actor lr 7.3e-4 moves the cloned policy in
+    # Adam's first steps.
+    "init_log_std": -3.0,
+    "actor_lr": 3e-5,
+}
 PRESET_VALUES: dict[str, dict[str, Any]] = {"paper": _PAPER, "fast": _FAST}
 
 _POSITIVE = {
