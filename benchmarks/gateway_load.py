@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import json
 import os
 import socket
@@ -134,7 +135,15 @@ async def _shard(url: str, token: str, ks: list[int], rate: float, seconds: floa
 def _run_shard(args: tuple) -> tuple[list[dict], float]:
     """One generator process: its clients' results and its own CPU seconds."""
     cpu0 = time.process_time()
-    outs = asyncio.run(_shard(*args))
+    # The generator must not stall itself: no cyclic-GC pauses during one bounded level.
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        outs = asyncio.run(_shard(*args))
+    finally:
+        gc.enable()
+        gc.unfreeze()
     return outs, time.process_time() - cpu0
 
 

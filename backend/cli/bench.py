@@ -44,7 +44,6 @@ def reproduce(
 
     from backend.db.engine import check_database, get_engine
     from worker.bench import reproduce as rp
-    from worker.bench.report import plot_curves, render
 
     opts = rp.ReproduceOptions(tasks=_names(tasks), algorithms=_names(algorithms), seeds=_ints(seeds), demos=demos,
                                ablation=_ints(ablation), budget_steps=budget_steps, bc_updates=bc_updates,
@@ -66,8 +65,6 @@ def reproduce(
             rp.stop_process(proc)
     records = rp.collect(queued, opts)
     elapsed = time.monotonic() - started
-    figure = out.parent / "results_curves.png"
-    plot_curves(records, opts.tasks, opts.algorithms, figure)
     failed = [r for r in records if r.status != "succeeded"]
     setup = "\n".join([
         f"- Command: `dexlab bench reproduce --tasks {tasks} --algorithms {algorithms} --seeds {seeds} "
@@ -84,11 +81,45 @@ def reproduce(
         + (" (" + ", ".join(f"run {r.run_id} {r.algorithm} {r.status}" for r in failed) + ")" if failed else "")
         + ".",
     ])
+    _write_report(records, opts, setup, out)
+    typer.echo(f"finished in {elapsed / 60:.1f} min")
+
+
+@bench_app.command("report")
+def report(
+    tasks: str = typer.Option("bottle", "--tasks"),
+    algorithms: str = typer.Option("bc,ppo,sac,bc-sac,awac,cl-sac", "--algorithms"),
+    demos: int = typer.Option(15, "--demos"),
+    ablation: str = typer.Option("5,10,15,30,50", "--ablation"),
+    out: Path = typer.Option(Path("docs/results.md"), "--out"),
+) -> None:
+    """Regenerate the results page from the reproduction runs already in the database."""
+    from backend.db.engine import check_database, get_engine
+    from worker.bench import reproduce as rp
+    from worker.bench.report import setup_section
+
+    check_database(get_engine())
+    opts = rp.ReproduceOptions(tasks=_names(tasks), algorithms=_names(algorithms), demos=demos,
+                               ablation=_ints(ablation))
+    records = rp.collect(rp.finished_runs(opts), opts)
+    if not records:
+        typer.secho("error: no finished reproduction runs in this database", err=True, fg="red")
+        raise typer.Exit(1)
+    setup = setup_section(out.read_text()) if out.exists() else ""
+    _write_report(records, opts, setup or f"- Runs: {len(records)} (re-rendered by `dexlab bench report`).", out)
+
+
+def _write_report(records, opts, setup: str, out: Path) -> None:  # noqa: ANN001
+    """Write the results page and its learning-curve figure."""
+    from worker.bench.report import plot_curves, render
+
+    figure = out.parent / "results_curves.png"
+    plot_curves(records, opts.tasks, opts.algorithms, figure)
     previous = out.read_text() if out.exists() else ""
     out.write_text(render(records, tasks=opts.tasks, algorithms=opts.algorithms,
                           demo_counts=opts.ablation if "bc" in opts.algorithms else [], setup=setup,
                           figure=figure.name, previous=previous))
-    typer.echo(f"wrote {out} and {figure} ({elapsed / 60:.1f} min)")
+    typer.echo(f"wrote {out} and {figure}")
 
 
 def _cpu_count() -> int:

@@ -43,3 +43,12 @@ def test_render_shows_ours_beside_paper_and_counts_censored_runs(tmp_path: Path)
     assert page.rstrip().endswith("Our notes stay.")
     plot_curves(records, ["bottle"], ["bc", "cl-sac"], tmp_path / "curves.png")
     assert (tmp_path / "curves.png").stat().st_size > 1000
+
+
+def test_setup_section_is_kept_when_tables_are_regenerated() -> None:
+    from worker.bench.report import setup_section
+
+    page = render([_record("sac", 1, 0.5)], tasks=["bottle"], algorithms=["sac"], demo_counts=[],
+                  setup="- Command: `dexlab bench reproduce ...`\n- Budget: 10,000 steps", figure="c.png")
+    assert setup_section(page) == "- Command: `dexlab bench reproduce ...`\n- Budget: 10,000 steps"
+    assert "Best evaluation during training" in page

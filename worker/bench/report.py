@@ -71,7 +71,7 @@ def table_iv(records: list[RunRecord], task: str, algorithms: list[str]) -> str:
     header = "| metric | " + " | ".join(ALGORITHM_LABELS.get(a, a) for a in algorithms) + " |"
     rows = [header, "|---|" + "---|" * len(algorithms)]
     paper = TABLE_IV.get(task, {})
-    cells = {"reward": [], "success": [], "iters": [], "time": [], "seeds": []}
+    cells = {"reward": [], "success": [], "best": [], "iters": [], "time": [], "seeds": []}
     for algo in algorithms:
         runs = by_algo.get(algo, [])
         p = paper.get(algo)
@@ -83,10 +83,13 @@ def table_iv(records: list[RunRecord], task: str, algorithms: list[str]) -> str:
             iters, minutes = _convergence_cell(runs) if runs else ("–", "–")
         cells["reward"].append(f"{reward}<br>paper {p[0]:.1f} ± {p[1]:.1f}" if p else reward)
         cells["success"].append(f"{success}<br>paper {p[2]:.1f}% ± {p[3]:.1f}%" if p else success)
+        cells["best"].append(_fmt(*_mean_std([max((c["success_rate"] for c in r.curve), default=r.success_rate)
+                                               for r in runs]), pct=True))
         cells["iters"].append(f"{iters}<br>paper {p[4] if p and p[4] else 'N/A'}")
         cells["time"].append(f"{minutes}<br>paper {p[5]:g}" if p else minutes)
         cells["seeds"].append(str(len(runs)))
     labels = {"reward": "Mean reward ± std over seeds", "success": "Success rate ± std over seeds",
+              "best": "Best evaluation during training ± std (not in the paper)",
               "iters": "Iterations until convergence (median)", "time": "Time until convergence (min)",
               "seeds": "Seeds"}
     for key, label in labels.items():
@@ -159,6 +162,13 @@ def plot_curves(records: list[RunRecord], tasks: list[str], algorithms: list[str
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     plt.close(fig)
+
+
+def setup_section(page: str) -> str:
+    """The Setup section of an existing results page (kept when only the tables are regenerated)."""
+    if "## Setup\n\n" not in page:
+        return ""
+    return page.split("## Setup\n\n", 1)[1].split("\n\n## ", 1)[0]
 
 
 def render(records: list[RunRecord], *, tasks: list[str], algorithms: list[str], demo_counts: list[int],

@@ -152,6 +152,17 @@ def collect(queued: list[tuple[int, int]], opts: ReproduceOptions) -> list[RunRe
     return records
 
 
+def finished_runs(opts: ReproduceOptions) -> list[tuple[int, int]]:
+    """(run id, demos used) of the reproduction runs already in the database, newest per name."""
+    newest: dict[str, tuple[int, int]] = {}
+    with get_sessionmaker()() as session:
+        for run in session.scalars(select(Run).where(Run.created_by == "bench", Run.name.like("repro-%"),
+                                                     Run.task.in_(opts.tasks)).order_by(Run.id)):
+            if run.algorithm in opts.algorithms and RunStatus(run.status).finished:
+                newest[run.name] = (run.id, int(run.config.get("max_demos") or opts.demos))
+    return sorted(newest.values())
+
+
 def start_workers(count: int, log_dir: Path) -> list[subprocess.Popen[bytes]]:
     """Start `count` worker processes for the reproduction (one torch thread each)."""
     return [_spawn(["worker", "--name", f"bench-{i}@%h", "--loglevel", "WARNING"], log_dir / f"worker-{i}.log")
