@@ -8,7 +8,7 @@ import re
 import httpx
 from playwright.sync_api import expect
 
-from tests.api.fake_robot import exported_policy, robot_process
+from tests.api.robot_endpoints import exported_policy, robot_process
 from tests.browser.conftest import screenshot
 from tests.deploy.training import train_tiny_bc_policy
 from tests.utils.processes import start_worker, stop_process

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from fastapi.testclient import TestClient
 
-from tests.api.fake_robot import robot_process
+from tests.api.robot_endpoints import robot_process
 from tests.deploy.training import train_tiny_bc_policy
 from tests.utils.processes import wait_for
 

@@ -10,8 +10,8 @@ import pytest
 from backend.db.engine import session_scope
 from backend.db.models import Deployment, Policy, RobotEndpoint
 from backend.services.robot_client import RobotClient, RobotError
-from tests.api.fake_robot import exported_policy, sim_robot
 from tests.api.helpers import count_rows
+from tests.api.robot_endpoints import exported_policy, sim_robot
 from tests.utils.processes import wait_for
 
 

@@ -1,4 +1,4 @@
-"""Real robot endpoints for tests (the name is historical: nothing here fakes the protocol).
+"""Real robot endpoints for tests.
 
 - `sim_robot()`: the `worker/robot` server (SimRobot on PyBullet) in this process, on its own event loop.
 - `robot_process()`: a `dexlab robot --task ...` subprocess.
