@@ -50,8 +50,26 @@ def _hands() -> dict:
     return out
 
 
+class _StartGate:
+    """Holds every client of a shard until all are connected and in their episode, then starts them together."""
+
+    def __init__(self, clients: int, not_before: float) -> None:
+        self.waiting, self.not_before = clients, not_before
+        self.opened = asyncio.Event()
+        self.start_at = 0.0
+
+    async def arrive(self) -> float:
+        """Wait for the other clients; returns the common start time (monotonic seconds)."""
+        self.waiting -= 1
+        if self.waiting == 0:
+            self.start_at = max(self.not_before, time.monotonic() + 0.2)
+            self.opened.set()
+        await self.opened.wait()
+        return self.start_at
+
+
 async def _client(url: str, token: str, k: int, rate: float, seconds: float, hands: dict, out: dict,
-                  start_at: float) -> None:
+                  gate: _StartGate) -> None:
     from websockets.asyncio.client import connect
 
     sent_at: dict[int, float] = {}
@@ -85,7 +103,7 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
         task = asyncio.create_task(reader())
         # Headsets are not in phase: client k starts k/N of a period after the common start.
         period = 1.0 / rate
-        start = start_at + (k * 0.6180339887 % 1.0) * period
+        start = await gate.arrive() + (k * 0.6180339887 % 1.0) * period
         n = int(seconds * rate)
         # The constant part of every frame is packed once; seq and t_client_ns are appended per frame.
         prefix = b"\x84" + msgpack.packb("type") + msgpack.packb("hand_frame") + msgpack.packb("hands") \
@@ -127,7 +145,8 @@ def _cpu_seconds(pid: int) -> float:
 async def _shard(url: str, token: str, ks: list[int], rate: float, seconds: float, start_at: float) -> list[dict]:
     hands = _hands()
     outs = [{} for _ in ks]
-    await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, out, start_at)
+    gate = _StartGate(len(ks), start_at)
+    await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, out, gate)
                            for k, out in zip(ks, outs, strict=True)))
     return outs
 
@@ -151,7 +170,7 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid:
     from concurrent.futures import ProcessPoolExecutor
 
     shards = [list(range(i, clients, procs)) for i in range(min(procs, clients))]
-    start_at = time.monotonic() + 1.0 + 0.02 * clients  # every client connected and in its episode by then
+    start_at = time.monotonic() + 1.0  # shards start together unless a shard is still connecting then
     cpu0, t0 = _cpu_seconds(pid), time.monotonic()
     if procs == 1:
         results = [_run_shard((url, token, shards[0], rate, seconds, start_at))]
