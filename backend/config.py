@@ -96,5 +96,18 @@ def mask_url_password(url: str) -> str:
 
 @lru_cache
 def get_settings() -> Settings:
-    """The process-wide settings (cached; tests call `get_settings.cache_clear()`)."""
-    return Settings()
+    """The process-wide settings (cached; tests call `get_settings.cache_clear()`).
+
+    Raises:
+        ConfigError: a `DEXLAB_*` variable holds an invalid value (named in the message).
+    """
+    from pydantic import ValidationError
+
+    from backend.errors import ConfigError
+
+    try:
+        return Settings()
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = str(err["loc"][0]) if err.get("loc") else "?"
+        raise ConfigError(field, f"invalid value ({err['msg']})", "Fix or unset the variable.") from exc

@@ -10,6 +10,18 @@ accepted_fps is stored frames over the streaming window (first frame sent to las
 connection setup and the episode saves do not dilute it); send_lag_ms is how far the generator itself
 fell behind its schedule (a starved generator, not a slow gateway); gen_cpu_pct is the generator's
 own CPU (all its processes); loadavg_* is the 1-minute load average around each level.
+
+Machine stalls. Each generator process runs a loop-lag probe (a task that sleeps 1 ms and records the
+overshoot). On the 2-vCPU dev VM every level shows 30-150 ms stalls, one or two a second, often two
+back to back with a few ms between them, at a fixed 500 ms phase. They hit the gateway and the generator
+at the same instant for the same length, and also two processes that only sleep; the guest's tick
+accounting does not advance during one: the whole VM is paused, and neither process causes them. After
+one, the generator sends its overdue frames at once (each timed from its real send; it yields between
+them, so acks are timed as they arrive, not after every client's backlog): p99_ms includes the gateway
+draining that backlog and every ack whose round trip spans a pause. stall_count/stall_max_ms/
+stall_total_ms are the generator's stalls over STALL_MS; p99_undisturbed_ms is the p99 over the acks of
+frames sent outside every disturbed window (a stall, from its start to STALL_SETTLE_S after its end),
+undisturbed_pct the share of acks it keeps. p99_ms, the bar's number, is over every ack, unfiltered.
 """
 
 from __future__ import annotations
@@ -32,6 +44,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 MAX_CLIENTS, MAX_SECONDS = 200, 60
+STALL_MS = 10.0  # a generator loop overshoot above this is a stall
+STALL_SETTLE_S = 0.1  # frames sent this long after a stall count as disturbed (the backlog it left)
 
 
 def _free_port() -> int:
@@ -74,6 +88,7 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
 
     sent_at: dict[int, float] = {}
     latencies: list[float] = []
+    ack_sent: list[float] = []  # send time of each acked frame (to tell stall-disturbed acks apart)
     acked = -1
     async with connect(url, additional_headers={"Authorization": f"Bearer {token}"}, compression=None,
                        max_size=2**22) as ws:
@@ -93,7 +108,9 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
                 if msg["type"] == "ack":
                     now = time.monotonic()
                     acked = msg["last_seq"]
-                    latencies.append(now - sent_at.pop(acked))
+                    t_sent = sent_at.pop(acked)
+                    latencies.append(now - t_sent)
+                    ack_sent.append(t_sent)
                 elif msg["type"] == "episode_saved":
                     saved.update(msg)
                     done.set()
@@ -114,8 +131,9 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
             delay = start + seq * period - time.monotonic()
             if delay > 0:
                 await asyncio.sleep(delay)
-            else:
-                lag = max(lag, -delay)
+            else:  # behind (after a stall): still yield, so the readers time acks as they arrive, not
+                lag = max(lag, -delay)  # after every client has sent its whole backlog
+                await asyncio.sleep(0)
             sent_at[seq] = now = time.monotonic()
             if seq == 0:
                 first = now
@@ -124,8 +142,8 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
         await ws.send(msgpack.packb({"type": "end_episode"}))
         await asyncio.wait_for(done.wait(), 60)
         task.cancel()
-    out.update(sent=n, acked=acked, latencies=np.array(latencies), episode_id=saved["episode_id"],
-               saved_frames=saved["hand_frames"], first=first, last=last, lag=lag)
+    out.update(sent=n, acked=acked, latencies=np.array(latencies), ack_sent=np.array(ack_sent),
+               episode_id=saved["episode_id"], saved_frames=saved["hand_frames"], first=first, last=last, lag=lag)
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -142,28 +160,42 @@ def _cpu_seconds(pid: int) -> float:
     return own + sum(_cpu_seconds(int(c)) for c in children)
 
 
-async def _shard(url: str, token: str, ks: list[int], rate: float, seconds: float, start_at: float) -> list[dict]:
+async def _lag_probe(stalls: list[tuple[float, float]]) -> None:
+    """Sleep 1 ms at a time; record (start, end) of every overshoot above STALL_MS (monotonic seconds)."""
+    while True:
+        t = time.monotonic()
+        await asyncio.sleep(0.001)
+        end = time.monotonic()
+        if (end - t - 0.001) * 1000 > STALL_MS:
+            stalls.append((t, end))
+
+
+async def _shard(url: str, token: str, ks: list[int], rate: float, seconds: float,
+                 start_at: float) -> tuple[list[dict], list[tuple[float, float]]]:
     hands = _hands()
     outs = [{} for _ in ks]
     gate = _StartGate(len(ks), start_at)
+    stalls: list[tuple[float, float]] = []
+    probe = asyncio.create_task(_lag_probe(stalls))
     await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, out, gate)
                            for k, out in zip(ks, outs, strict=True)))
-    return outs
+    probe.cancel()
+    return outs, stalls
 
 
-def _run_shard(args: tuple) -> tuple[list[dict], float]:
-    """One generator process: its clients' results and its own CPU seconds."""
+def _run_shard(args: tuple) -> tuple[list[dict], float, list[tuple[float, float]]]:
+    """One generator process: its clients' results, its own CPU seconds and its loop stalls."""
     cpu0 = time.process_time()
     # The generator must not stall itself: no cyclic-GC pauses during one bounded level.
     gc.collect()
     gc.freeze()
     gc.disable()
     try:
-        outs = asyncio.run(_shard(*args))
+        outs, stalls = asyncio.run(_shard(*args))
     finally:
         gc.enable()
         gc.unfreeze()
-    return outs, time.process_time() - cpu0
+    return outs, time.process_time() - cpu0, stalls
 
 
 def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid: int, procs: int) -> dict:
@@ -178,8 +210,10 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid:
         with ProcessPoolExecutor(len(shards)) as pool:
             results = list(pool.map(_run_shard, [(url, token, ks, rate, seconds, start_at) for ks in shards]))
     wall, cpu = time.monotonic() - t0, _cpu_seconds(pid) - cpu0
-    outs = [o for shard, _ in results for o in shard]
-    gen = sum(c for _, c in results)
+    outs = [o for shard, _, _ in results for o in shard]
+    gen = sum(c for _, c, _ in results)
+    first, last = min(o["first"] for o in outs), max(o["last"] for o in outs)
+    stalls = sorted((a, b) for _, _, shard_stalls in results for a, b in shard_stalls if b >= first and a <= last)
     from backend.db.engine import session_scope
     from backend.store.episodes import load_episode_arrays
 
@@ -189,11 +223,21 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid:
     acked_missing = sum(int((stored[o["episode_id"]]["hand.seq"] <= o["acked"]).sum() != o["acked"] + 1)
                         for o in outs)
     lat = np.concatenate([o["latencies"] for o in outs]) * 1000
+    ack_sent = np.concatenate([o["ack_sent"] for o in outs])
+    disturbed = np.zeros(len(lat), dtype=bool)
+    for a, b in stalls:
+        disturbed |= (ack_sent >= a) & (ack_sent <= b + STALL_SETTLE_S)
+    undisturbed = lat[~disturbed]
     accepted = sum(len(stored[o["episode_id"]]["hand.seq"]) for o in outs)
-    stream = max(o["last"] for o in outs) - min(o["first"] for o in outs)  # first frame sent .. last frame sent
+    stream = last - first  # first frame sent .. last frame sent
+    stall_ms = [1000 * (b - a) for a, b in stalls]
     return {"clients": clients, "offered_fps": clients * rate, "accepted_fps": round(accepted / stream, 1),
             "p50_ms": round(float(np.percentile(lat, 50)), 2), "p99_ms": round(float(np.percentile(lat, 99)), 2),
             "max_ms": round(float(lat.max()), 1), "send_lag_ms": round(1000 * max(o["lag"] for o in outs), 1),
+            "stall_count": len(stalls), "stall_max_ms": round(max(stall_ms, default=0.0), 1),
+            "stall_total_ms": round(sum(stall_ms), 1),
+            "p99_undisturbed_ms": round(float(np.percentile(undisturbed, 99)), 2) if len(undisturbed) else None,
+            "undisturbed_pct": round(100 * len(undisturbed) / len(lat), 1),
             "frames_lost": lost, "acked_not_stored": acked_missing,
             "errors": sum(len(o.get("errors", [])) for o in outs),
             "gateway_cpu_pct": round(100 * cpu / wall, 1), "gen_cpu_pct": round(100 * gen / wall, 1),

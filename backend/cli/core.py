@@ -7,8 +7,6 @@ import time
 
 import typer
 
-from backend.errors import ConfigError
-
 db_app = typer.Typer(help="Database migrations.", no_args_is_help=True)
 token_app = typer.Typer(help="API tokens.", no_args_is_help=True)
 
@@ -29,24 +27,13 @@ def config(as_json: bool = typer.Option(False, "--json", help="Print as JSON."))
     """Print the effective settings (secrets masked)."""
     from backend.config import get_settings
 
-    values = _settings_or_exit(get_settings).masked()
+    values = get_settings().masked()
     if as_json:
         typer.echo(json.dumps(values, indent=2))
         return
     width = max(len(k) for k in values)
     for key, value in values.items():
         typer.echo(f"DEXLAB_{key.upper():<{width}}  {value}")
-
-
-def _settings_or_exit(loader):  # noqa: ANN001, ANN202
-    from pydantic import ValidationError
-
-    try:
-        return loader()
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        field = str(err["loc"][0]) if err.get("loc") else "?"
-        raise ConfigError(field, f"invalid value ({err['msg']})", "Fix or unset the variable.") from exc
 
 
 @db_app.command("upgrade")
@@ -117,7 +104,7 @@ def worker(
     from backend.db.engine import check_database, get_engine
     from worker.preflight import check_broker
 
-    settings = _settings_or_exit(get_settings)
+    settings = get_settings()
     check_database(get_engine())
     check_broker(settings.broker_url)
     from worker.celery_app import app as celery_app
@@ -161,7 +148,7 @@ def probe(
                          config={"steps": steps, "step_seconds": step_seconds}, created_by="cli")
     send_run(run)
     if not detach:
-        _wait_for_run(run.id)
+        wait_for_run(run.id)
     typer.echo(run.id)
 
 
@@ -178,7 +165,7 @@ def cancel(run_id: int = typer.Argument(..., help="Run id.")) -> None:
         typer.echo(f"run {run_id}: {run.status}{' (stopping)' if run.status == 'running' else ''}")
 
 
-def _wait_for_run(run_id: int, poll: float = 0.5) -> str:
+def wait_for_run(run_id: int, poll: float = 0.5) -> str:
     """Show a progress bar until the run finishes; returns its final status."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 

@@ -26,7 +26,7 @@ def train(
     detach: bool = typer.Option(False, "--detach", help="Return right after queueing."),
 ) -> None:
     """Queue a training run, show its progress, and print the run id alone on the last line."""
-    from backend.cli.core import _wait_for_run
+    from backend.cli.core import wait_for_run
     from backend.db.engine import check_database, get_engine, session_scope
     from backend.runs_service import JobSpecError, create_training_run
     from worker.jobs.dispatch import send_run
@@ -49,7 +49,7 @@ def train(
         raise typer.Exit(2) from None
     send_run(run)
     typer.echo(f"queued run {run.id}: {algo} on {task}, seed {seed}, {run.total_steps:,} steps")
-    status = "queued" if detach else _wait_for_run(run.id)
+    status = "queued" if detach else wait_for_run(run.id)
     typer.echo(run.id)
     if status not in ("queued", "succeeded"):
         raise typer.Exit(1)
@@ -63,7 +63,7 @@ def eval_run(
     detach: bool = typer.Option(False, "--detach"),
 ) -> None:
     """Queue a deterministic evaluation of a stored policy; prints the run id last."""
-    from backend.cli.core import _wait_for_run
+    from backend.cli.core import wait_for_run
     from backend.db.engine import check_database, get_engine, session_scope
     from backend.db.models import Policy
     from backend.runs_service import create_run
@@ -80,7 +80,7 @@ def eval_run(
                          name=f"eval-policy{policy}", created_by="cli")
     send_run(run)
     if not detach:
-        _wait_for_run(run.id)
+        wait_for_run(run.id)
     typer.echo(run.id)
 
 
