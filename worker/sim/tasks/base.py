@@ -8,6 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from pybullet_utils.bullet_client import BulletClient
 
+from worker.sim.rotations import matrix_to_quat
+
 GRASP_GAP = 0.006  # m between the palm surface and the object at the grasp pose
 
 
@@ -83,13 +85,3 @@ class Task(ABC):
         centre = np.array([obj_pos[0], obj_pos[1], self.grasp_height])
         position = centre - (self.grasp_radius + GRASP_GAP) * z - self.grasp_shift * x
         return position, matrix_to_quat(np.column_stack([x, y, z]))
-
-
-def matrix_to_quat(m: np.ndarray) -> np.ndarray:
-    """Rotation matrix to quaternion (x, y, z, w)."""
-    w = np.sqrt(max(0.0, 1 + m[0, 0] + m[1, 1] + m[2, 2])) / 2
-    x = np.copysign(np.sqrt(max(0.0, 1 + m[0, 0] - m[1, 1] - m[2, 2])) / 2, m[2, 1] - m[1, 2])
-    y = np.copysign(np.sqrt(max(0.0, 1 - m[0, 0] + m[1, 1] - m[2, 2])) / 2, m[0, 2] - m[2, 0])
-    z = np.copysign(np.sqrt(max(0.0, 1 - m[0, 0] - m[1, 1] + m[2, 2])) / 2, m[1, 0] - m[0, 1])
-    q = np.array([x, y, z, w])
-    return q / np.linalg.norm(q)
