@@ -16,6 +16,8 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Awaitable, Callable
+from typing import Any
 
 from websockets.asyncio.server import ServerConnection, serve
 from websockets.exceptions import ConnectionClosed
@@ -59,22 +61,26 @@ def _reject_path(connection: ServerConnection, request: Request) -> Response | N
     return None
 
 
-async def handle_socket(ws: ServerConnection, calibrations: CalibrationStore) -> None:
-    """Run one client: reader loop here, writer task alongside; abort its episode when it goes away."""
+def socket_sender(ws: ServerConnection) -> Callable[[str | bytes], Awaitable[None]]:
+    """A `send` for connection objects: writes to the socket, ignoring a socket that already closed."""
     async def send(data: str | bytes) -> None:
         try:
             await ws.send(data)
         except ConnectionClosed:
             pass
 
-    conn = Connection(send=send, close=lambda code, reason: ws.close(code, reason),
-                      authenticate=authenticate_token,
-                      header_token=bearer_token(ws.request.headers.get("Authorization")),
-                      calibrations=calibrations)
+    return send
+
+
+async def pump(ws: ServerConnection, conn: Any, cleanup: Callable[[], Awaitable[None]]) -> None:
+    """Feed one socket's messages to `conn` (hello within the deadline), with its writer task alongside.
+
+    `conn` has `writer()`, `receive(raw)`, `closed` and `shutdown(code, reason)` (the gateway's and the
+    robot endpoint's connections); `cleanup` runs when the client goes away, before the writer drains.
+    """
     writer = asyncio.create_task(conn.writer())
     try:
-        first = await asyncio.wait_for(ws.recv(), HELLO_TIMEOUT_S)
-        await conn.receive(first)
+        await conn.receive(await asyncio.wait_for(ws.recv(), HELLO_TIMEOUT_S))
         async for raw in ws:
             await conn.receive(raw)
             if conn.closed:
@@ -84,12 +90,21 @@ async def handle_socket(ws: ServerConnection, calibrations: CalibrationStore) ->
     except ConnectionClosed:
         pass
     finally:
-        await conn.disconnected()
+        await cleanup()
         conn.shutdown(1000, "bye")
         try:
             await asyncio.wait_for(writer, 5)
         except TimeoutError:
             writer.cancel()
+
+
+async def handle_socket(ws: ServerConnection, calibrations: CalibrationStore) -> None:
+    """Run one client: reader loop here, writer task alongside; abort its episode when it goes away."""
+    conn = Connection(send=socket_sender(ws), close=lambda code, reason: ws.close(code, reason),
+                      authenticate=authenticate_token,
+                      header_token=bearer_token(ws.request.headers.get("Authorization")),
+                      calibrations=calibrations)
+    await pump(ws, conn, conn.disconnected)
 
 
 async def serve_gateway(host: str, port: int, calibrations: CalibrationStore, stop: asyncio.Event,

@@ -13,12 +13,11 @@ from typing import Any
 
 from pydantic import ValidationError
 from websockets.asyncio.server import ServerConnection, serve
-from websockets.exceptions import ConnectionClosed
 
 from gateway import codec
 from gateway.errors import CLOSE_POLICY, CLOSE_TOO_BIG, CLOSE_UNSUPPORTED, ProtocolError, from_exception
-from gateway.protocol import HELLO_TIMEOUT_S, PROTOCOL_VERSION
-from gateway.server import authenticate_token, bearer_token
+from gateway.protocol import PROTOCOL_VERSION
+from gateway.server import authenticate_token, bearer_token, pump, socket_sender
 from worker.robot.protocol import MAX_MESSAGE_BYTES, PATH, ROBOT_ADAPTER
 from worker.robot.sim_robot import NoPolicy, SimRobot
 
@@ -176,33 +175,15 @@ class RobotConnection:
 
 
 async def handle_socket(ws: ServerConnection, server: RobotServer) -> None:
-    async def send(data: str | bytes) -> None:
-        try:
-            await ws.send(data)
-        except ConnectionClosed:
-            pass
-
-    conn = RobotConnection(server, send, lambda code, reason: ws.close(code, reason),
+    """Run one client of the robot endpoint; it stops receiving robot state when it goes away."""
+    conn = RobotConnection(server, socket_sender(ws), lambda code, reason: ws.close(code, reason),
                            bearer_token(ws.request.headers.get("Authorization")))
-    writer = asyncio.create_task(conn.writer())
-    try:
-        await conn.receive(await asyncio.wait_for(ws.recv(), HELLO_TIMEOUT_S))
-        async for raw in ws:
-            await conn.receive(raw)
-            if conn.closed:
-                break
-    except TimeoutError:
-        conn.shutdown(CLOSE_POLICY, "no hello within the deadline")
-    except ConnectionClosed:
-        pass
-    finally:
+
+    async def cleanup() -> None:
         if server.stream_to is conn:
             server.stream_to = None
-        conn.shutdown(1000, "bye")
-        try:
-            await asyncio.wait_for(writer, 5)
-        except TimeoutError:
-            writer.cancel()
+
+    await pump(ws, conn, cleanup)
 
 
 async def serve_robot(host: str, port: int, task: str, stop: asyncio.Event) -> None:
