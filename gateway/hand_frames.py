@@ -10,6 +10,7 @@ count and pose checks that follow (handlers.handle_hand_frame) are shared by bot
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Sequence
 from typing import Any
 
@@ -22,7 +23,6 @@ _JOINT_KEYS = frozenset(("p", "q", "r", "flags"))
 _POSE_KEYS = frozenset(("p", "q"))
 _SIDES = frozenset(("left", "right"))
 _INT_LIMIT = 2**63
-_NUMBER_KINDS = "fib"  # float64, int64 or bool arrays: what pydantic's float accepts without coercing text
 
 
 class HandFrameData:
@@ -49,15 +49,15 @@ def from_model(msg: HandFrame) -> HandFrameData:
                                                     for side, hand in msg.hands.items()}, head)
 
 
-def _numbers(values: list[Any]) -> np.ndarray | None:
-    """A flat float64 array of plain numbers, or None (text, None, nesting: left to pydantic)."""
+def _floats(values: list[Any]) -> np.ndarray | None:
+    """A float64 array of plain numbers (int, float, bool), or None (text, None, nesting: left to pydantic).
+
+    `array('d')` takes exactly what pydantic's lax float takes without coercing text, in one C pass.
+    """
     try:
-        arr = np.array(values)
-    except (ValueError, TypeError, OverflowError):
+        return np.frombuffer(array("d", values), dtype=np.float64)
+    except (TypeError, OverflowError):
         return None
-    if arr.ndim != 1 or arr.dtype.kind not in _NUMBER_KINDS:
-        return None
-    return arr.astype(np.float64, copy=False)
 
 
 def _hand(hand: Any) -> tuple[np.ndarray, np.ndarray] | None:
@@ -77,19 +77,13 @@ def _hand(hand: Any) -> tuple[np.ndarray, np.ndarray] | None:
             flat += p
             flat += q
             flat.append(j.get("r", 0.0))
-        flags = [j.get("flags", 15) for j in joints]
-    except (KeyError, TypeError, AttributeError):  # a joint that is not an object, p or q missing
+        flags = array("q", [j.get("flags", 15) for j in joints])  # ints and bools only, as pydantic's int
+    except (KeyError, TypeError, AttributeError, OverflowError):  # not an object, p or q missing, a bad flag
         return None
-    rows = _numbers(flat)
-    if rows is None:
+    rows = _floats(flat)
+    if rows is None or min(flags) < 0 or max(flags) > 15:
         return None
-    try:
-        flag_arr = np.array(flags)
-    except (ValueError, TypeError, OverflowError):
-        return None
-    if flag_arr.ndim != 1 or flag_arr.dtype.kind not in "ib" or min(flags) < 0 or max(flags) > 15:
-        return None
-    return rows.reshape(-1, 8), flag_arr.astype(np.int64, copy=False)
+    return rows.reshape(-1, 8), np.frombuffer(flags, dtype=np.int64)
 
 
 def parse(obj: dict[str, Any]) -> HandFrameData | None:
@@ -116,7 +110,7 @@ def parse(obj: dict[str, Any]) -> HandFrameData | None:
         p, q = head["p"], head["q"]
         if type(p) is not list or type(q) is not list or len(p) != 3 or len(q) != 4:
             return None
-        head = _numbers([*p, *q, 0.0])
+        head = _floats([*p, *q, 0.0])
         if head is None:
             return None
     return HandFrameData(seq, t_client_ns, out, head)

@@ -102,8 +102,22 @@ async def handle_start_episode(conn: Connection, msg: StartEpisode) -> None:
         robot.start()
 
 
+_QUAT_NORM2_RANGE = ((1.0 - QUAT_NORM_TOLERANCE) ** 2, (1.0 + QUAT_NORM_TOLERANCE) ** 2)
+
+
+def _poses_plainly_valid(rows: np.ndarray) -> bool:
+    """True when every (n, 8) row passes `_check_pose` whatever its flags (a few array ops).
+
+    NaN fails every comparison and inf fails the bounds, so any doubt goes to the exact check.
+    """
+    norm2 = np.einsum("ij,ij->i", rows[:, 3:7], rows[:, 3:7])
+    lo, hi = _QUAT_NORM2_RANGE
+    return bool(norm2.min() >= lo and norm2.max() <= hi and np.abs(rows[:, :3]).max() <= MAX_POSITION_M
+                and np.abs(rows[:, 7]).max() <= MAX_POSITION_M)
+
+
 def _check_pose(rows: np.ndarray, seq: int | None, flags: np.ndarray | None = None) -> None:
-    """NaN/inf, quaternions more than 1% off unit length, positions beyond MAX_POSITION_M.
+    """NaN/inf anywhere (the radius too), quaternions more than 1% off unit length, positions beyond MAX_POSITION_M.
 
     Quaternion checks apply to rows whose flags have ORIENTATION_VALID, position checks to POSITION_VALID;
     the flags are only looked at when some row fails (the common all-valid frame costs a few array ops).
@@ -132,13 +146,16 @@ async def handle_hand_frame(conn: Connection, msg: HandFrameData) -> None:
     hands = {side: rows_to_openxr26(joint_set, rows, flags, seq) for side, (rows, flags) in msg.hands.items()}
     if len(hands) == 1:
         rows, flags = next(iter(hands.values()))
-        _check_pose(rows[:, :7], seq, flags)
+        if not _poses_plainly_valid(rows):
+            _check_pose(rows, seq, flags)
     elif hands:
         both = list(hands.values())
-        _check_pose(np.concatenate([r for r, _ in both])[:, :7], seq, np.concatenate([f for _, f in both]))
+        rows = np.concatenate([r for r, _ in both])
+        if not _poses_plainly_valid(rows):
+            _check_pose(rows, seq, np.concatenate([f for _, f in both]))
     head = msg.head
     if head is not None:
-        _check_pose(head[None, :7], seq)
+        _check_pose(head[None], seq)
     stale = conn.sync.age_s(msg.t_client_ns, t_server) > MAX_FRAME_AGE_S
     conn.last_seq = seq
     episode = conn.episode

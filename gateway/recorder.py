@@ -15,24 +15,32 @@ SIDES = ("left", "right")
 
 
 class _Column:
-    """A growable preallocated array: appending keeps no per-frame Python objects (no GC pressure)."""
+    """Rows appended into fixed-size zeroed chunks: growing allocates one chunk and copies nothing.
 
-    def __init__(self, shape: tuple[int, ...], dtype: type, capacity: int = 1024) -> None:
-        self.data, self.n = np.zeros((capacity, *shape), dtype=dtype), 0
+    (A doubling array copied every stored row at 1,024, 2,048, ... frames, and since headsets that start
+    together reach those counts together, the copies stalled every connection at once.)
+    """
 
-    def append(self, value: object) -> None:
-        i = self.next()  # first: growing replaces self.data (`self.data[self.next()]` wrote to the old one)
-        self.data[i] = value
+    CHUNK_ROWS = 256
 
-    def next(self) -> int:
-        """Index of a new zeroed row."""
-        if self.n == len(self.data):
-            self.data = np.concatenate([self.data, np.zeros_like(self.data)])
+    def __init__(self, shape: tuple[int, ...], dtype: type) -> None:
+        self.shape, self.dtype = shape, dtype
+        self.chunks: list[np.ndarray] = []
+        self.n = 0
+
+    def row(self) -> np.ndarray:
+        """A new zeroed row to write into (a view into the current chunk)."""
+        i = self.n % self.CHUNK_ROWS
+        if i == 0:
+            self.chunks.append(np.zeros((self.CHUNK_ROWS, *self.shape), dtype=self.dtype))
         self.n += 1
-        return self.n - 1
+        return self.chunks[-1][i]
 
     def array(self) -> np.ndarray:
-        return self.data[: self.n].copy()
+        """Every row appended, as one new array."""
+        if not self.chunks:
+            return np.zeros((0, *self.shape), dtype=self.dtype)
+        return np.concatenate(self.chunks)[: self.n]
 
 
 _SCALARS = ("seq", "t_client_ns", "t_server_ns", "stale", "head_present", "left_present", "right_present")
@@ -74,17 +82,15 @@ class EpisodeRecorder:
         """Record one validated frame: canonical-order rows in the client frame (converted once, at save)."""
         f = self._frames
         left, right = hands.get("left"), hands.get("right")
-        f["scalars"].append((seq, t_client_ns, t_server_ns, stale, head is not None, left is not None,
-                             right is not None))
-        i = f["joints"].next()
-        f["flags"].next()
+        f["scalars"].row()[:] = (seq, t_client_ns, t_server_ns, stale, head is not None, left is not None,
+                                 right is not None)
+        joints, flags, head_row = f["joints"].row(), f["flags"].row(), f["head"].row()
         if left is not None:
-            f["joints"].data[i, 0], f["flags"].data[i, 0] = left
+            joints[0], flags[0] = left
         if right is not None:
-            f["joints"].data[i, 1], f["flags"].data[i, 1] = right
-        h = f["head"].next()
+            joints[1], flags[1] = right
         if head is not None:
-            f["head"].data[h] = head
+            head_row[:] = head
 
     def add_step(self, *, state: np.ndarray, action: np.ndarray, reward: float, done: bool,
                  info: dict[str, Any], t_server_ns: int, timestamp: float, extra_events: dict[str, bool]) -> None:

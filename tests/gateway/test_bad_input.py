@@ -35,6 +35,7 @@ CASES = [
     ("wrong_joint_count", _frame_with(lambda j: j.pop()), "joint_count", None),
     ("nan", _frame_with(_set(3, "p", [NAN, 0.0, 0.0])), "non_finite", None),
     ("inf", _frame_with(_set(3, "q", [0.0, 0.0, 0.0, float("inf")])), "non_finite", None),
+    ("nan_radius", _frame_with(_set(7, "r", NAN)), "non_finite", None),
     ("quaternion_off_unit", _frame_with(_set(5, "q", [0.0, 0.0, 0.0, 1.02])), "bad_quaternion", None),
     ("absurd_position", _frame_with(_set(9, "p", [0.0, 500.0, 0.0])), "out_of_range", None),
     ("too_big", json.dumps({**frame(8), "pad": "x" * 70_000}), "message_too_big", 1009),

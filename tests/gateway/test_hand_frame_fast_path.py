@@ -75,6 +75,8 @@ VARIANTS = {
     "t_text": _mutate(("t_client_ns",), "12"),
     "wrong_joint_count": _mutate(J, _two_hands()["hands"]["right"]["joints"][:-1]),
     "nan": _mutate((*J, 4, "p"), [float("nan"), 0.0, 0.0]),
+    "nan_radius": _mutate((*J, 4, "r"), float("nan")),
+    "big_radius": _mutate((*J, 4, "r"), 50.0),
 }
 
 

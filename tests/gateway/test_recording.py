@@ -94,7 +94,7 @@ def test_calibration_is_stored_per_device(tmp_path) -> None:  # noqa: ANN001
 
 
 def test_long_episode_keeps_every_frame(dexlab_env) -> None:  # noqa: ANN001
-    """Past the recorder's first 1024-row buffer (11 s at 90 Hz): no frame is lost or misaligned."""
+    """Across many of the recorder's 256-row chunks (23 s at 90 Hz): no frame is lost or misaligned."""
     import msgpack
 
     n = 2100
@@ -115,3 +115,21 @@ def test_long_episode_keeps_every_frame(dexlab_env) -> None:  # noqa: ANN001
     assert arrays["hand.seq"].tolist() == list(range(n))
     assert arrays["hand.t_client_ns"].tolist() == [1000 + i for i in range(n)]
     assert arrays["hand.right.present"].all() and arrays["hand.right.joints"].shape == (n, 26, 8)
+
+
+def test_recorder_column_grows_without_copying_stored_rows() -> None:
+    from gateway.recorder import _Column
+
+    column = _Column((3,), np.float64)
+    first_chunk = None
+    for i in range(_Column.CHUNK_ROWS * 2 + 5):
+        row = column.row()
+        assert not row.any()  # a fresh row is zeroed
+        row[:] = (i, -i, 2 * i)
+        if first_chunk is None:
+            first_chunk = column.chunks[0]
+    assert column.chunks[0] is first_chunk and len(column.chunks) == 3
+    values = column.array()
+    assert values.shape == (_Column.CHUNK_ROWS * 2 + 5, 3)
+    assert values[:, 0].tolist() == list(range(len(values))) and (values[:, 2] == 2 * values[:, 0]).all()
+    assert _Column((2,), np.int32).array().shape == (0, 2)
