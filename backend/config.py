@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from functools import lru_cache
 from pathlib import Path
 
@@ -32,6 +33,10 @@ class Settings(BaseSettings):
     api_host: str = Field(default="127.0.0.1", description="Address the REST API and dashboard bind to.")
     api_port: int = Field(default=8000, description="Port of the REST API and dashboard.")
     gateway_port: int = Field(default=8765, description="Port of the AR teleop gateway (WebSocket).")
+    gateway_workers: int = Field(
+        default=0, ge=0, le=64,
+        description="Gateway processes sharing its port; 0 = one per CPU core, at most 4.",
+    )
     robot_port: int = Field(default=8766, description="Port of the simulated robot endpoint (WebSocket).")
     api_url: str | None = Field(default=None, description="Where CLI commands find the API (default: localhost).")
     gateway_url: str | None = Field(default=None, description="Where CLI commands find the gateway.")
@@ -62,6 +67,10 @@ class Settings(BaseSettings):
     def resolved_api_url(self) -> str:
         """Base URL of the API for clients (CLI, CI scripts)."""
         return (self.api_url or f"http://127.0.0.1:{self.api_port}").rstrip("/")
+
+    def resolved_gateway_workers(self) -> int:
+        """Gateway processes to run: the setting, or one per CPU core (at most 4) when it is 0."""
+        return self.gateway_workers or min(os.cpu_count() or 1, 4)
 
     def resolved_gateway_url(self) -> str:
         """Base WebSocket URL of the gateway for clients (simulated headset)."""

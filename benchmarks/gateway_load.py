@@ -9,7 +9,9 @@ database) and the gateway's CPU. Traffic goes only to 127.0.0.1.
 accepted_fps is stored frames over the streaming window (first frame sent to last frame sent, so
 connection setup and the episode saves do not dilute it); send_lag_ms is how far the generator itself
 fell behind its schedule (a starved generator, not a slow gateway); gen_cpu_pct is the generator's
-own CPU (all its processes); loadavg_* is the 1-minute load average around each level.
+own CPU (all its processes); gateway_stream_cpu_pct and gateway_us_per_frame are the gateway's CPU
+over the streaming window alone (sampled every CPU_SAMPLE_S; connection setup and episode saves left
+out), the steadier figure for comparing gateway builds; loadavg_* is the 1-minute load average.
 
 Machine stalls. Each generator process runs a loop-lag probe (a task that sleeps 1 ms and records the
 overshoot). On the 2-vCPU dev VM every level shows 30-150 ms stalls, one or two a second, often two
@@ -35,6 +37,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -46,6 +49,7 @@ sys.path.insert(0, str(REPO))
 MAX_CLIENTS, MAX_SECONDS = 200, 60
 STALL_MS = 10.0  # a generator loop overshoot above this is a stall
 STALL_SETTLE_S = 0.1  # frames sent this long after a stall count as disturbed (the backlog it left)
+CPU_SAMPLE_S = 0.1  # gateway CPU sampling period (for its CPU over the streaming window alone)
 
 
 def _free_port() -> int:
@@ -198,11 +202,30 @@ def _run_shard(args: tuple) -> tuple[list[dict], float, list[tuple[float, float]
     return outs, time.process_time() - cpu0, stalls
 
 
+class _CpuSampler(threading.Thread):
+    """Samples the gateway's CPU seconds every CPU_SAMPLE_S, to read its CPU over the streaming window."""
+
+    def __init__(self, pid: int) -> None:
+        super().__init__(daemon=True)
+        self.pid, self.samples, self.done = pid, [(time.monotonic(), _cpu_seconds(pid))], threading.Event()
+
+    def run(self) -> None:
+        while not self.done.wait(CPU_SAMPLE_S):
+            self.samples.append((time.monotonic(), _cpu_seconds(self.pid)))
+
+    def between(self, t0: float, t1: float) -> float:
+        """Gateway CPU seconds from t0 to t1 (monotonic), interpolated between samples."""
+        times, cpus = zip(*self.samples, strict=True)
+        return float(np.interp(t1, times, cpus) - np.interp(t0, times, cpus))
+
+
 def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid: int, procs: int) -> dict:
     from concurrent.futures import ProcessPoolExecutor
 
     shards = [list(range(i, clients, procs)) for i in range(min(procs, clients))]
     start_at = time.monotonic() + 1.0  # shards start together unless a shard is still connecting then
+    sampler = _CpuSampler(pid)
+    sampler.start()
     cpu0, t0 = _cpu_seconds(pid), time.monotonic()
     if procs == 1:
         results = [_run_shard((url, token, shards[0], rate, seconds, start_at))]
@@ -210,6 +233,9 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid:
         with ProcessPoolExecutor(len(shards)) as pool:
             results = list(pool.map(_run_shard, [(url, token, ks, rate, seconds, start_at) for ks in shards]))
     wall, cpu = time.monotonic() - t0, _cpu_seconds(pid) - cpu0
+    sampler.done.set()
+    sampler.join()
+    sampler.samples.append((time.monotonic(), _cpu_seconds(pid)))
     outs = [o for shard, _, _ in results for o in shard]
     gen = sum(c for _, c, _ in results)
     first, last = min(o["first"] for o in outs), max(o["last"] for o in outs)
@@ -230,6 +256,8 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid:
     undisturbed = lat[~disturbed]
     accepted = sum(len(stored[o["episode_id"]]["hand.seq"]) for o in outs)
     stream = last - first  # first frame sent .. last frame sent
+    stream_cpu = sampler.between(first + STALL_SETTLE_S, last)  # past the start burst, before the saves
+    stream_frames = accepted * (stream - STALL_SETTLE_S) / stream
     stall_ms = [1000 * (b - a) for a, b in stalls]
     return {"clients": clients, "offered_fps": clients * rate, "accepted_fps": round(accepted / stream, 1),
             "p50_ms": round(float(np.percentile(lat, 50)), 2), "p99_ms": round(float(np.percentile(lat, 99)), 2),
@@ -241,6 +269,8 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid:
             "frames_lost": lost, "acked_not_stored": acked_missing,
             "errors": sum(len(o.get("errors", [])) for o in outs),
             "gateway_cpu_pct": round(100 * cpu / wall, 1), "gen_cpu_pct": round(100 * gen / wall, 1),
+            "gateway_stream_cpu_pct": round(100 * stream_cpu / (stream - STALL_SETTLE_S), 1),
+            "gateway_us_per_frame": round(1e6 * stream_cpu / stream_frames, 1),
             "stream_s": round(stream, 2), "wall_s": round(wall, 1)}
 
 

@@ -26,14 +26,20 @@ _INT_LIMIT = 2**63
 
 
 class HandFrameData:
-    """A validated `hand_frame`: per side the client-order rows [p, q, r] (n, 8) and flags (n,)."""
+    """A validated `hand_frame`: every hand's client-order rows [p, q, r] stacked in `rows` (n, 8) with
+    their `flags` (n,), and per side views of both (`hands`: side -> (rows, flags))."""
 
-    __slots__ = ("seq", "t_client_ns", "hands", "head")
+    __slots__ = ("seq", "t_client_ns", "rows", "flags", "hands", "head")
     type = "hand_frame"
 
-    def __init__(self, seq: int, t_client_ns: int, hands: dict[str, tuple[np.ndarray, np.ndarray]],
-                 head: np.ndarray | None) -> None:
-        self.seq, self.t_client_ns, self.hands, self.head = seq, t_client_ns, hands, head
+    def __init__(self, seq: int, t_client_ns: int, rows: np.ndarray, flags: np.ndarray,
+                 counts: list[tuple[str, int]], head: np.ndarray | None) -> None:
+        self.seq, self.t_client_ns, self.rows, self.flags, self.head = seq, t_client_ns, rows, flags, head
+        self.hands: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        start = 0
+        for side, count in counts:
+            self.hands[side] = rows[start:start + count], flags[start:start + count]
+            start += count
 
 
 def joint_arrays(joints: Sequence[Joint]) -> tuple[np.ndarray, np.ndarray]:
@@ -45,8 +51,11 @@ def joint_arrays(joints: Sequence[Joint]) -> tuple[np.ndarray, np.ndarray]:
 def from_model(msg: HandFrame) -> HandFrameData:
     """The arrays of a frame pydantic validated."""
     head = None if msg.head is None else np.array([*msg.head.p, *msg.head.q, 0.0])
-    return HandFrameData(msg.seq, msg.t_client_ns, {side: joint_arrays(hand["joints"])
-                                                    for side, hand in msg.hands.items()}, head)
+    arrays = [joint_arrays(hand["joints"]) for hand in msg.hands.values()]
+    rows = np.concatenate([r for r, _ in arrays]) if arrays else np.zeros((0, 8))
+    flags = np.concatenate([f for _, f in arrays]) if arrays else np.zeros(0, dtype=np.int64)
+    counts = [(side, len(hand["joints"])) for side, hand in msg.hands.items()]
+    return HandFrameData(msg.seq, msg.t_client_ns, rows, flags, counts, head)
 
 
 def _floats(values: list[Any]) -> np.ndarray | None:
@@ -60,30 +69,38 @@ def _floats(values: list[Any]) -> np.ndarray | None:
         return None
 
 
-def _hand(hand: Any) -> tuple[np.ndarray, np.ndarray] | None:
-    if type(hand) is not dict or len(hand) != 1:
-        return None
-    joints = hand.get("joints")
-    if type(joints) is not list or not joints:
-        return None
+def _hands(hands: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, list[tuple[str, int]]] | None:
+    """Stacked rows, flags and (side, joint count) of every hand, or None when any is not plain.
+
+    One pass over the joints: anything that is not a list of 3 and a list of 4 plain numbers fails the
+    length check or `array('d')` (text, None, objects, nesting), so no per-joint type checks are needed.
+    """
     flat: list[Any] = []
+    flags: list[Any] = []
+    counts = []
     try:
-        if not set().union(*joints) <= _JOINT_KEYS:  # unknown fields anywhere in the hand
-            return None
-        for j in joints:
-            p, q = j["p"], j["q"]
-            if type(p) is not list or type(q) is not list or len(p) != 3 or len(q) != 4:
+        for side, hand in hands.items():
+            if side not in _SIDES or type(hand) is not dict or len(hand) != 1:
                 return None
-            flat += p
-            flat += q
-            flat.append(j.get("r", 0.0))
-        flags = array("q", [j.get("flags", 15) for j in joints])  # ints and bools only, as pydantic's int
+            joints = hand["joints"]
+            if type(joints) is not list or not joints or not set().union(*joints) <= _JOINT_KEYS:
+                return None  # not a list, empty, or unknown fields anywhere in the hand
+            for j in joints:
+                p, q = j["p"], j["q"]
+                if len(p) != 3 or len(q) != 4:
+                    return None
+                flat += p
+                flat += q
+                flat.append(j.get("r", 0.0))
+                flags.append(j.get("flags", 15))
+            counts.append((side, len(joints)))
+        flag_arr = array("q", flags)  # ints and bools only, as pydantic's int
     except (KeyError, TypeError, AttributeError, OverflowError):  # not an object, p or q missing, a bad flag
         return None
     rows = _floats(flat)
-    if rows is None or min(flags) < 0 or max(flags) > 15:
+    if rows is None or (flags and (min(flags) < 0 or max(flags) > 15)):
         return None
-    return rows.reshape(-1, 8), np.frombuffer(flags, dtype=np.int64)
+    return rows.reshape(-1, 8), np.frombuffer(flag_arr, dtype=np.int64), counts
 
 
 def parse(obj: dict[str, Any]) -> HandFrameData | None:
@@ -95,14 +112,9 @@ def parse(obj: dict[str, Any]) -> HandFrameData | None:
         return None
     if not (0 <= seq < _INT_LIMIT and 0 <= t_client_ns < _INT_LIMIT):
         return None
-    out = {}
-    for side, hand in hands.items():
-        if side not in _SIDES:
-            return None
-        arrays = _hand(hand)
-        if arrays is None:
-            return None
-        out[side] = arrays
+    stacked = _hands(hands)
+    if stacked is None:
+        return None
     head = obj.get("head")
     if head is not None:
         if type(head) is not dict or head.keys() != _POSE_KEYS:
@@ -113,4 +125,4 @@ def parse(obj: dict[str, Any]) -> HandFrameData | None:
         head = _floats([*p, *q, 0.0])
         if head is None:
             return None
-    return HandFrameData(seq, t_client_ns, out, head)
+    return HandFrameData(seq, t_client_ns, *stacked, head)

@@ -103,17 +103,19 @@ async def handle_start_episode(conn: Connection, msg: StartEpisode) -> None:
 
 
 _QUAT_NORM2_RANGE = ((1.0 - QUAT_NORM_TOLERANCE) ** 2, (1.0 + QUAT_NORM_TOLERANCE) ** 2)
+_min, _max = np.minimum.reduce, np.maximum.reduce  # without ndarray.min's Python-level wrapper
 
 
 def _poses_plainly_valid(rows: np.ndarray) -> bool:
     """True when every (n, 8) row passes `_check_pose` whatever its flags (a few array ops).
 
-    NaN fails every comparison and inf fails the bounds, so any doubt goes to the exact check.
+    One bound covers positions and radius: unit quaternion components are far below MAX_POSITION_M, so
+    including them changes nothing. NaN fails every comparison and inf the bounds: any doubt goes to the
+    exact check.
     """
     norm2 = np.einsum("ij,ij->i", rows[:, 3:7], rows[:, 3:7])
     lo, hi = _QUAT_NORM2_RANGE
-    return bool(norm2.min() >= lo and norm2.max() <= hi and np.abs(rows[:, :3]).max() <= MAX_POSITION_M
-                and np.abs(rows[:, 7]).max() <= MAX_POSITION_M)
+    return bool(_min(norm2) >= lo and _max(norm2) <= hi and _max(np.abs(rows), axis=None) <= MAX_POSITION_M)
 
 
 def _check_pose(rows: np.ndarray, seq: int | None, flags: np.ndarray | None = None) -> None:
@@ -144,17 +146,10 @@ async def handle_hand_frame(conn: Connection, msg: HandFrameData) -> None:
     hello, t_server = conn.hello, conn.clock()
     joint_set = hello.joint_set
     hands = {side: rows_to_openxr26(joint_set, rows, flags, seq) for side, (rows, flags) in msg.hands.items()}
-    if len(hands) == 1:
-        rows, flags = next(iter(hands.values()))
-        if not _poses_plainly_valid(rows):
-            _check_pose(rows, seq, flags)
-    elif hands:
-        both = list(hands.values())
-        rows = np.concatenate([r for r, _ in both])
-        if not _poses_plainly_valid(rows):
-            _check_pose(rows, seq, np.concatenate([f for _, f in both]))
+    if len(msg.rows) and not _poses_plainly_valid(msg.rows):  # every client row, before any remapping
+        _check_pose(msg.rows, seq, msg.flags)
     head = msg.head
-    if head is not None:
+    if head is not None and not _poses_plainly_valid(head[None]):
         _check_pose(head[None], seq)
     stale = conn.sync.age_s(msg.t_client_ns, t_server) > MAX_FRAME_AGE_S
     conn.last_seq = seq

@@ -16,8 +16,10 @@ def register(app: typer.Typer) -> None:
 
 def gateway(host: str = typer.Option("", help="Bind address (default DEXLAB_API_HOST)."),
             port: int = typer.Option(0, help="Port (default DEXLAB_GATEWAY_PORT)."),
-            workers: int = typer.Option(1, "--workers", min=1, max=64,
-                                        help="Gateway processes sharing the port (SO_REUSEPORT).")) -> None:
+            workers: int = typer.Option(0, "--workers", min=0, max=64,
+                                        help="Gateway processes sharing the port (SO_REUSEPORT); "
+                                             "default DEXLAB_GATEWAY_WORKERS (0: one per CPU core, at most 4).")
+            ) -> None:
     """Serve the AR teleop protocol at ws://HOST:PORT/v1/teleop until Ctrl-C / SIGTERM."""
     from backend.config import get_settings
     from backend.db.engine import check_database, get_engine
@@ -29,7 +31,7 @@ def gateway(host: str = typer.Option("", help="Bind address (default DEXLAB_API_
     check_port_free(host, port, "gateway_port")
     from gateway.server import run
 
-    raise typer.Exit(run(host, port, workers))
+    raise typer.Exit(run(host, port, workers or settings.resolved_gateway_workers()))
 
 
 def robot(task: str = typer.Option("bottle", "--task", help="Simulation task the robot stands in front of."),
