@@ -4,7 +4,7 @@ Starts `dexlab gateway` on a private SQLite database, runs each client count for
 reports accepted frames/s, p50/p99 ack latency, frames lost (every acknowledged frame must be in the
 database) and the gateway's CPU. Traffic goes only to 127.0.0.1.
 
-    .venv/bin/python benchmarks/gateway_load.py --clients 25,50,75,100 --seconds 8 [--workers 2] [--gen-procs 2]
+    .venv/bin/python benchmarks/gateway_load.py --clients 25,50,75,100 --seconds 15 [--workers 2] [--gen-procs 2]
 
 accepted_fps is stored frames over the streaming window (first frame sent to last frame sent, so
 connection setup and the episode saves do not dilute it); send_lag_ms is how far the generator itself
@@ -86,8 +86,8 @@ class _StartGate:
         return self.start_at
 
 
-async def _client(url: str, token: str, k: int, rate: float, seconds: float, hands: dict, out: dict,
-                  gate: _StartGate) -> None:
+async def _client(url: str, token: str, k: int, rate: float, seconds: float, episode_s: float, hands: dict,
+                  out: dict, gate: _StartGate) -> None:
     from websockets.asyncio.client import connect
 
     sent_at: dict[int, float] = {}
@@ -103,7 +103,7 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
                                      "control": "none"}))
         assert msgpack.unpackb(await ws.recv())["type"] == "episode_started"
         done = asyncio.Event()
-        saved: dict = {}
+        saved: list[dict] = []
 
         async def reader() -> None:
             nonlocal acked
@@ -116,8 +116,9 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
                     latencies.append(now - t_sent)
                     ack_sent.append(t_sent)
                 elif msg["type"] == "episode_saved":
-                    saved.update(msg)
-                    done.set()
+                    saved.append(msg)
+                    if len(saved) == episodes:
+                        done.set()
                 elif msg["type"] == "error":
                     out.setdefault("errors", []).append(msg["code"])
 
@@ -126,6 +127,10 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
         period = 1.0 / rate
         start = await gate.arrive() + (k * 0.6180339887 % 1.0) * period
         n = int(seconds * rate)
+        per_episode = max(1, int(episode_s * rate)) if episode_s else n  # frames per episode
+        episodes = -(-n // per_episode)
+        end_msg = msgpack.packb({"type": "end_episode"})
+        start_msg = msgpack.packb({"type": "start_episode", "dataset": "load", "task": "bottle", "control": "none"})
         # The constant part of every frame is packed once; seq and t_client_ns are appended per frame.
         prefix = b"\x84" + msgpack.packb("type") + msgpack.packb("hand_frame") + msgpack.packb("hands") \
             + msgpack.packb(hands) + msgpack.packb("seq")
@@ -138,6 +143,9 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
             else:  # behind (after a stall): still yield, so the readers time acks as they arrive, not
                 lag = max(lag, -delay)  # after every client has sent its whole backlog
                 await asyncio.sleep(0)
+            if seq and seq % per_episode == 0:  # back-to-back episodes: the save overlaps everyone's stream
+                await ws.send(end_msg)
+                await ws.send(start_msg)
             sent_at[seq] = now = time.monotonic()
             if seq == 0:
                 first = now
@@ -147,7 +155,7 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, han
         await asyncio.wait_for(done.wait(), 60)
         task.cancel()
     out.update(sent=n, acked=acked, latencies=np.array(latencies), ack_sent=np.array(ack_sent),
-               episode_id=saved["episode_id"], saved_frames=saved["hand_frames"], first=first, last=last, lag=lag)
+               episode_ids=[m["episode_id"] for m in saved], first=first, last=last, lag=lag)
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -174,14 +182,14 @@ async def _lag_probe(stalls: list[tuple[float, float]]) -> None:
             stalls.append((t, end))
 
 
-async def _shard(url: str, token: str, ks: list[int], rate: float, seconds: float,
+async def _shard(url: str, token: str, ks: list[int], rate: float, seconds: float, episode_s: float,
                  start_at: float) -> tuple[list[dict], list[tuple[float, float]]]:
     hands = _hands()
     outs = [{} for _ in ks]
     gate = _StartGate(len(ks), start_at)
     stalls: list[tuple[float, float]] = []
     probe = asyncio.create_task(_lag_probe(stalls))
-    await asyncio.gather(*(_client(url, token, k, rate, seconds, hands, out, gate)
+    await asyncio.gather(*(_client(url, token, k, rate, seconds, episode_s, hands, out, gate)
                            for k, out in zip(ks, outs, strict=True)))
     probe.cancel()
     return outs, stalls
@@ -219,7 +227,8 @@ class _CpuSampler(threading.Thread):
         return float(np.interp(t1, times, cpus) - np.interp(t0, times, cpus))
 
 
-def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid: int, procs: int) -> dict:
+def _level(url: str, token: str, clients: int, rate: float, seconds: float, episode_s: float, pid: int,
+           procs: int) -> dict:
     from concurrent.futures import ProcessPoolExecutor
 
     shards = [list(range(i, clients, procs)) for i in range(min(procs, clients))]
@@ -228,10 +237,11 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid:
     sampler.start()
     cpu0, t0 = _cpu_seconds(pid), time.monotonic()
     if procs == 1:
-        results = [_run_shard((url, token, shards[0], rate, seconds, start_at))]
+        results = [_run_shard((url, token, shards[0], rate, seconds, episode_s, start_at))]
     else:
         with ProcessPoolExecutor(len(shards)) as pool:
-            results = list(pool.map(_run_shard, [(url, token, ks, rate, seconds, start_at) for ks in shards]))
+            results = list(pool.map(_run_shard, [(url, token, ks, rate, seconds, episode_s, start_at)
+                                                         for ks in shards]))
     wall, cpu = time.monotonic() - t0, _cpu_seconds(pid) - cpu0
     sampler.done.set()
     sampler.join()
@@ -244,22 +254,23 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid:
     from backend.store.episodes import load_episode_arrays
 
     with session_scope() as session:
-        stored = load_episode_arrays(session, [o["episode_id"] for o in outs], ["hand.seq"])
-    lost = sum(o["sent"] - len(stored[o["episode_id"]]["hand.seq"]) for o in outs)
-    acked_missing = sum(int((stored[o["episode_id"]]["hand.seq"] <= o["acked"]).sum() != o["acked"] + 1)
-                        for o in outs)
+        stored = load_episode_arrays(session, [i for o in outs for i in o["episode_ids"]], ["hand.seq"])
+    seqs = [np.concatenate([stored[i]["hand.seq"] for i in o["episode_ids"]]) for o in outs]  # per client
+    lost = sum(o["sent"] - len(s) for o, s in zip(outs, seqs, strict=True))
+    acked_missing = sum(int((s <= o["acked"]).sum() != o["acked"] + 1) for o, s in zip(outs, seqs, strict=True))
     lat = np.concatenate([o["latencies"] for o in outs]) * 1000
     ack_sent = np.concatenate([o["ack_sent"] for o in outs])
     disturbed = np.zeros(len(lat), dtype=bool)
     for a, b in stalls:
         disturbed |= (ack_sent >= a) & (ack_sent <= b + STALL_SETTLE_S)
     undisturbed = lat[~disturbed]
-    accepted = sum(len(stored[o["episode_id"]]["hand.seq"]) for o in outs)
+    accepted = sum(len(s) for s in seqs)
     stream = last - first  # first frame sent .. last frame sent
     stream_cpu = sampler.between(first + STALL_SETTLE_S, last)  # past the start burst, before the saves
     stream_frames = accepted * (stream - STALL_SETTLE_S) / stream
     stall_ms = [1000 * (b - a) for a, b in stalls]
-    return {"clients": clients, "offered_fps": clients * rate, "accepted_fps": round(accepted / stream, 1),
+    return {"clients": clients, "episodes": sum(len(o["episode_ids"]) for o in outs),
+            "offered_fps": clients * rate, "accepted_fps": round(accepted / stream, 1),
             "p50_ms": round(float(np.percentile(lat, 50)), 2), "p99_ms": round(float(np.percentile(lat, 99)), 2),
             "max_ms": round(float(lat.max()), 1), "send_lag_ms": round(1000 * max(o["lag"] for o in outs), 1),
             "stall_count": len(stalls), "stall_max_ms": round(max(stall_ms, default=0.0), 1),
@@ -277,8 +288,11 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, pid:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clients", default="25,50,75,100", help="Comma-separated client counts.")
-    ap.add_argument("--seconds", type=float, default=8.0, help="Streaming time per level (s).")
+    ap.add_argument("--seconds", type=float, default=15.0,
+                    help="Streaming time per level (s); past 11.4 s (1,024 frames) long-episode costs show.")
     ap.add_argument("--rate", type=float, default=90.0, help="Frames per second per headset.")
+    ap.add_argument("--episode-seconds", type=float, default=0.0,
+                    help="End and start a new episode this often (s), so saves overlap streaming; 0: one episode.")
     ap.add_argument("--workers", type=int, default=1, help="`dexlab gateway --workers N` (processes on one port).")
     ap.add_argument("--gen-procs", type=int, default=1, help="Load-generator processes (clients split over them).")
     args = ap.parse_args()
@@ -311,10 +325,12 @@ def main() -> None:
         url = f"ws://127.0.0.1:{port}/v1/teleop"
         time.sleep(1.0 if args.workers > 1 else 0.0)  # every worker listening, not just the first
         print(f"{os.cpu_count()} cores; {args.rate:.0f} Hz, two hands, msgpack, {args.seconds:g} s per level, "
-              f"gateway --workers {args.workers}, {args.gen_procs} generator process(es)")
+              f"gateway --workers {args.workers}, {args.gen_procs} generator process(es), "
+              + (f"a new episode every {args.episode_seconds:g} s" if args.episode_seconds else "one episode each"))
         for clients in levels:
             load = os.getloadavg()
-            result = _level(url, token, clients, args.rate, args.seconds, proc.pid, args.gen_procs)
+            result = _level(url, token, clients, args.rate, args.seconds, args.episode_seconds, proc.pid,
+                            args.gen_procs)
             result["loadavg_before"], result["loadavg_after"] = round(load[0], 2), round(os.getloadavg()[0], 2)
             print(json.dumps(result), flush=True)
     finally:

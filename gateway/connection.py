@@ -72,6 +72,7 @@ class Connection:
     errors: int = 0
     unacked: int = 0
     sync: ClockSync = field(default_factory=ClockSync)
+    saving: asyncio.Future | None = None  # the last episode handed to the saver
     _queue: asyncio.Queue = field(default_factory=lambda: asyncio.Queue(OUTBOUND_QUEUE))
 
     # -- outbound ------------------------------------------------------------------------------------
@@ -149,9 +150,15 @@ class Connection:
         elif self.errors > MAX_ERRORS:
             self.shutdown(CLOSE_POLICY, "too many errors")
 
+    async def settled(self) -> None:
+        """Wait until every episode this connection ended is committed (or reported as failed)."""
+        if self.saving is not None:
+            await asyncio.shield(self.saving)
+
     async def disconnected(self) -> None:
-        """The socket is gone: an episode in progress is kept, marked aborted."""
+        """The socket is gone: an episode in progress is kept, marked aborted, and committed before return."""
         if self.episode is not None:
             from gateway.handlers import finish_episode
 
             await finish_episode(self, status="aborted")
+        await self.settled()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import logging
 import random
 from collections.abc import Awaitable, Callable
 from typing import Any
@@ -31,10 +32,11 @@ from gateway.protocol import (
     Ping,
     StartEpisode,
 )
-from gateway.recorder import EpisodeRecorder
+from gateway.recorder import EpisodeRecorder, run_in_saver
 from gateway.robot_session import FreshFrame, RobotSession
 
 CONTROL_HAND = "right"
+log = logging.getLogger(__name__)
 
 
 async def handle_hello(conn: Connection, msg: Hello) -> None:
@@ -178,6 +180,7 @@ async def handle_label(conn: Connection, msg: Label) -> None:
         if msg.notes:
             conn.episode.recorder.notes = "\n".join(filter(None, [conn.episode.recorder.notes, msg.notes]))
         return
+    await conn.settled()  # the episode just ended is committed first
     if conn.last_episode_id is None:
         raise ProtocolError("no_episode", "no episode to label")
     await asyncio.to_thread(_relabel, conn.last_episode_id, msg.label, msg.notes)
@@ -202,14 +205,28 @@ async def handle_end_episode(conn: Connection, msg: EndEpisode) -> None:
 
 
 async def finish_episode(conn: Connection, status: str) -> None:
-    """Stop the robot and commit the episode (complete, or aborted on disconnect) in one transaction."""
+    """Stop the robot and hand the episode (complete, or aborted on disconnect) to the saver.
+
+    The commit runs behind the stream: the connection goes on reading frames (the next episode's, say)
+    and `episode_saved` follows once the episode is committed, in one transaction.
+    """
     episode, conn.episode = conn.episode, None
     if episode.robot is not None:
         await episode.robot.close()
-    episode_id, steps, frames = await asyncio.to_thread(episode.recorder.save, status)
+    conn.saving = asyncio.ensure_future(_save(conn, episode.recorder, status))
+
+
+async def _save(conn: Connection, recorder: EpisodeRecorder, status: str) -> None:
+    try:
+        episode_id, steps, frames = await run_in_saver(recorder.save, status)
+    except Exception:  # noqa: BLE001 - reported to the client and logged, never lost silently
+        log.exception("episode of session %s (%d frames) could not be saved", conn.session_id, recorder.num_frames)
+        conn.emit({"type": "error", "code": "save_failed", "seq": None,
+                   "message": "the episode could not be saved; see the gateway log"})
+        return
     conn.last_episode_id = episode_id
     conn.emit({"type": "episode_saved", "episode_id": episode_id, "steps": steps, "hand_frames": frames,
-               "status": status, "label": episode.recorder.label})
+               "status": status, "label": recorder.label})
 
 
 async def handle_ping(conn: Connection, msg: Ping) -> None:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import asyncio
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import cache
 from datetime import datetime
 from typing import Any
 
@@ -12,6 +16,18 @@ from gateway.frames import Calibration, to_base
 from gateway.joints import NUM_JOINTS
 
 SIDES = ("left", "right")
+
+
+@cache
+def _saver() -> ThreadPoolExecutor:
+    """The process's one saver thread: saves commit in the order episodes end (per connection too), and at
+    most one thread competes with the event loop for the GIL however many episodes end at once."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="episode-saver")
+
+
+async def run_in_saver(fn: Callable[..., Any], *args: Any) -> Any:
+    """`fn(*args)` on the saver thread."""
+    return await asyncio.get_running_loop().run_in_executor(_saver(), fn, *args)
 
 
 class _Column:

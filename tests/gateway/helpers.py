@@ -43,6 +43,7 @@ class Harness:
         start = len(self.sent)
         for raw in raws:
             await self.conn.receive(json.dumps(raw) if isinstance(raw, dict) else raw)
+        await asyncio.wait_for(self.conn.settled(), 30)  # episodes ended by these frames are committed
         await asyncio.wait_for(self.conn.flush(), 10)
         return self.sent[start:]
 
