@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from tests.gateway.helpers import Harness, frame, hello, run
@@ -133,3 +135,59 @@ def test_recorder_column_grows_without_copying_stored_rows() -> None:
     assert values.shape == (_Column.CHUNK_ROWS * 2 + 5, 3)
     assert values[:, 0].tolist() == list(range(len(values))) and (values[:, 2] == 2 * values[:, 0]).all()
     assert _Column((2,), np.int32).array().shape == (0, 2)
+
+
+def test_stream_goes_on_while_the_last_episode_commits(dexlab_env, monkeypatch) -> None:  # noqa: ANN001
+    """end_episode does not stall the reader: the next episode's frames are acked before the save ends."""
+    import threading
+
+    from gateway.recorder import EpisodeRecorder
+
+    release = threading.Event()
+    original_save = EpisodeRecorder.save
+
+    def slow_save(self, status: str):  # noqa: ANN001, ANN202
+        assert release.wait(10)
+        return original_save(self, status)
+
+    monkeypatch.setattr(EpisodeRecorder, "save", slow_save)
+
+    async def scenario() -> tuple[list[dict], list[dict]]:
+        h = Harness()
+        await h.feed(hello(), {"type": "start_episode", "dataset": "rec", "task": "bottle", "control": "none"})
+        await h.conn.receive(json.dumps(frame(1)))
+        await h.conn.receive(json.dumps({"type": "end_episode"}))
+        await h.conn.receive(json.dumps({"type": "start_episode", "dataset": "rec", "task": "bottle",
+                                         "control": "none"}))
+        for seq in range(2, 8):
+            await h.conn.receive(json.dumps(frame(seq)))
+        await h.conn.flush()
+        during = [m["type"] for m in h.sent]
+        release.set()
+        after = await h.feed({"type": "end_episode"})
+        return during, after
+
+    during, after = run(scenario())
+    assert "ack" in during[during.index("episode_started", 2):] and "episode_saved" not in during
+    saved = [m for m in after if m["type"] == "episode_saved"]
+    assert [m["hand_frames"] for m in saved] == [1, 6]  # both committed, in the order they ended
+    assert _arrays(saved[1]["episode_id"])["hand.seq"].tolist() == list(range(2, 8))
+
+
+def test_failed_save_is_reported_and_the_connection_keeps_serving(dexlab_env, monkeypatch) -> None:  # noqa: ANN001
+    from gateway.recorder import EpisodeRecorder
+
+    def broken_save(self, status: str):  # noqa: ANN001, ANN202
+        raise OSError("disk full")
+
+    monkeypatch.setattr(EpisodeRecorder, "save", broken_save)
+
+    async def scenario() -> tuple[list[dict], list[dict]]:
+        h = Harness()
+        await h.feed(hello(), {"type": "start_episode", "dataset": "rec", "task": "bottle", "control": "none"})
+        replies = await h.feed(frame(1), {"type": "end_episode"})
+        return replies, await h.feed({"type": "ping"})
+
+    replies, pong = run(scenario())
+    assert [m["code"] for m in replies if m["type"] == "error"] == ["save_failed"]
+    assert [m["type"] for m in pong] == ["pong"]
