@@ -14,8 +14,8 @@ over the streaming window alone (sampled every CPU_SAMPLE_S; connection setup an
 out), the steadier figure for comparing gateway builds; loadavg_* is the 1-minute load average.
 
 Machine stalls. Each generator process runs a loop-lag probe (a task that sleeps 1 ms and records the
-overshoot). On the 2-vCPU dev VM every level shows 30-150 ms stalls, one or two a second, often two
-back to back with a few ms between them, at a fixed 500 ms phase. They hit the gateway and the generator
+overshoot). The shared 2-vCPU dev VM is sometimes paused for 30-200 ms (on some days one or two a
+second at a fixed 500 ms phase, on others a few a minute). A pause hits the gateway and the generator
 at the same instant for the same length, and also two processes that only sleep; the guest's tick
 accounting does not advance during one: the whole VM is paused, and neither process causes them. After
 one, the generator sends its overdue frames at once (each timed from its real send; it yields between
