@@ -33,29 +33,19 @@ import asyncio
 import gc
 import json
 import os
-import socket
-import subprocess
 import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
 
 import msgpack
 import numpy as np
+from private_gateway import private_gateway
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
 MAX_CLIENTS, MAX_SECONDS = 200, 60
 STALL_MS = 10.0  # a generator loop overshoot above this is a stall
 STALL_SETTLE_S = 0.1  # frames sent this long after a stall count as disturbed (the backlog it left)
 CPU_SAMPLE_S = 0.1  # gateway CPU sampling period (for its CPU over the streaming window alone)
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _hands() -> dict:
@@ -299,44 +289,19 @@ def main() -> None:
     levels = [int(c) for c in args.clients.split(",")]
     if max(levels) > MAX_CLIENTS or args.seconds > MAX_SECONDS:
         sys.exit(f"bounded: at most {MAX_CLIENTS} clients and {MAX_SECONDS} s per level")
-    tmp = Path(tempfile.mkdtemp(prefix="dexlab-load-"))
-    port = _free_port()
-    env = {**os.environ, "DEXLAB_DATABASE_URL": f"sqlite:///{tmp}/load.sqlite", "DEXLAB_DATA_DIR": str(tmp),
-           "DEXLAB_GATEWAY_PORT": str(port), "DEXLAB_API_HOST": "127.0.0.1"}
-    os.environ.update(env)
-    from backend.db import migrate
-    from backend.db.engine import reset_engine_cache, session_scope
-    from backend.db.models import Scope
-    from backend.security import create_token
+    from gateway.protocol import PATH
 
-    migrate.upgrade()
-    with session_scope() as session:
-        token = create_token(session, scope=Scope.write, name="load")[1]
-    reset_engine_cache()  # hold no SQLite connection while the gateway writes
-    proc = subprocess.Popen([sys.executable, "-m", "backend.cli", "gateway", "--workers", str(args.workers)],
-                            cwd=REPO, env=env,
-                            stdout=open(tmp / "gateway.log", "wb"), stderr=subprocess.STDOUT)
-    try:
-        deadline = time.time() + 60
-        while socket.socket().connect_ex(("127.0.0.1", port)) != 0:
-            if time.time() > deadline or proc.poll() is not None:
-                sys.exit("gateway did not start")
-            time.sleep(0.2)
-        url = f"ws://127.0.0.1:{port}/v1/teleop"
-        time.sleep(1.0 if args.workers > 1 else 0.0)  # every worker listening, not just the first
+    with private_gateway(args.workers, prefix="dexlab-load-") as gateway:
+        url = gateway.base_url + PATH
         print(f"{os.cpu_count()} cores; {args.rate:.0f} Hz, two hands, msgpack, {args.seconds:g} s per level, "
               f"gateway --workers {args.workers}, {args.gen_procs} generator process(es), "
               + (f"a new episode every {args.episode_seconds:g} s" if args.episode_seconds else "one episode each"))
         for clients in levels:
             load = os.getloadavg()
-            result = _level(url, token, clients, args.rate, args.seconds, args.episode_seconds, proc.pid,
-                            args.gen_procs)
+            result = _level(url, gateway.token, clients, args.rate, args.seconds, args.episode_seconds,
+                            gateway.proc.pid, args.gen_procs)
             result["loadavg_before"], result["loadavg_after"] = round(load[0], 2), round(os.getloadavg()[0], 2)
             print(json.dumps(result), flush=True)
-    finally:
-        proc.terminate()
-        if proc.wait(30) != 0:
-            print(f"gateway exited with {proc.returncode}", file=sys.stderr)
 
 
 if __name__ == "__main__":
