@@ -21,7 +21,8 @@ from gateway.recorder import EpisodeRecorder
 from gateway.robot_session import RobotSession
 
 OUTBOUND_QUEUE = 512
-MAX_ERRORS = 100
+ERROR_BURST = 100  # errors a client may make at once before it is closed ...
+ERROR_REFILL_PER_S = 10.0  # ... and per second, sustained: sparse errors never add up to a close
 
 Send = Callable[[str | bytes], Awaitable[None]]
 Close = Callable[[int, str], Awaitable[None]]
@@ -50,6 +51,22 @@ class ClockSync:
 
 
 @dataclass
+class ErrorBudget:
+    """Token bucket of non-fatal errors: a burst of ERROR_BURST, refilled at ERROR_REFILL_PER_S."""
+
+    tokens: float = ERROR_BURST
+    last_s: float | None = None
+
+    def spend(self, now_s: float) -> bool:
+        """Take one error from the budget; False once it is overdrawn (the client is flooding errors)."""
+        if self.last_s is not None:
+            self.tokens = min(ERROR_BURST, self.tokens + (now_s - self.last_s) * ERROR_REFILL_PER_S)
+        self.last_s = now_s
+        self.tokens -= 1
+        return self.tokens >= 0
+
+
+@dataclass
 class Connection:
     """Protocol state of one client; feed it frames with `receive`, run `writer` as its one send task."""
 
@@ -69,7 +86,7 @@ class Connection:
     last_episode_id: int | None = None
     binary: bool = False
     closed: bool = False
-    errors: int = 0
+    error_budget: ErrorBudget = field(default_factory=ErrorBudget)
     unacked: int = 0
     sync: ClockSync = field(default_factory=ClockSync)
     saving: asyncio.Future | None = None  # the last episode handed to the saver
@@ -144,10 +161,9 @@ class Connection:
 
     def _fail(self, err: ProtocolError) -> None:
         self.error(err)
-        self.errors += 1
         if err.close_code is not None:
             self.shutdown(err.close_code, err.message[:120])
-        elif self.errors > MAX_ERRORS:
+        elif not self.error_budget.spend(self.clock() / 1e9):
             self.shutdown(CLOSE_POLICY, "too many errors")
 
     async def settled(self) -> None:

@@ -119,3 +119,36 @@ def test_unsupported_protocol_version_closes_1003() -> None:
         assert [m["code"] for m in replies] == ["unsupported_version"] and h.closed[0] == 1003
 
     run(scenario())
+
+
+def test_a_flood_of_errors_closes_1008_but_sparse_errors_never_do() -> None:
+    """A token bucket: 100 errors at once are answered, the 101st closes; one a second for hours is fine."""
+    now_ns = [0]
+
+    async def scenario() -> None:
+        sparse, flood = Harness(), Harness()
+        for h in (sparse, flood):
+            h.conn.clock = lambda: now_ns[0]
+            await h.feed(hello())
+        for _ in range(500):  # one bad message a second for 500 s: five times the burst in total
+            now_ns[0] += 1_000_000_000
+            await sparse.feed({"type": "teleport"})
+        assert sparse.closed is None and sparse.errors() == ["unknown_type"] * 500
+        assert [m["type"] for m in await sparse.feed({"type": "ping"})] == ["pong"]
+        for _ in range(100):
+            await flood.feed({"type": "teleport"})
+        assert flood.closed is None
+        await flood.feed({"type": "teleport"})
+        assert flood.closed == (1008, "too many errors")
+
+    run(scenario())
+
+
+def test_error_budget_refills_at_its_sustained_rate() -> None:
+    from gateway.connection import ERROR_BURST, ERROR_REFILL_PER_S, ErrorBudget
+
+    budget = ErrorBudget()
+    assert all(budget.spend(0.0) for _ in range(ERROR_BURST)) and not budget.spend(0.0)
+    refill_s = 5.0
+    assert all(budget.spend(refill_s) for _ in range(int(refill_s * ERROR_REFILL_PER_S) - 1))
+    assert not budget.spend(refill_s)  # the overdrawn error above is paid back first
