@@ -19,6 +19,7 @@ from typing import Any
 import msgpack
 import numpy as np
 from websockets.asyncio.client import connect
+from websockets.exceptions import ConnectionClosed
 
 from gateway.frames import OPENXR_TO_BASE, Calibration, unity_to_openxr
 from gateway.hand_model import hand_rows
@@ -81,6 +82,10 @@ class Summary:
         return sum(r.success for r in self.results) / max(len(self.results), 1)
 
 
+class GatewayClosed(ConnectionError):
+    """The gateway closed the connection mid-session (its close code and reason are in the message)."""
+
+
 class _Client:
     """Socket + decoding + a mailbox of server messages by type."""
 
@@ -90,12 +95,17 @@ class _Client:
         self.reader = asyncio.create_task(self._read())
 
     async def _read(self) -> None:
-        async for raw in self.ws:
-            msg = msgpack.unpackb(raw) if isinstance(raw, bytes) else json.loads(raw)
-            if msg["type"] == "error":
-                self.summary.errors[msg["code"]] += 1
-            elif msg["type"] != "ack":
-                await self.inbox.put(msg)
+        try:
+            async for raw in self.ws:
+                msg = msgpack.unpackb(raw) if isinstance(raw, bytes) else json.loads(raw)
+                if msg["type"] == "error":
+                    self.summary.errors[msg["code"]] += 1
+                elif msg["type"] != "ack":
+                    await self.inbox.put(msg)
+        except ConnectionClosed:
+            pass
+        await self.inbox.put({"type": "_closed", "code": self.ws.close_code or 1006,
+                              "reason": self.ws.close_reason or "connection lost"})
 
     async def send(self, msg: dict[str, Any]) -> None:
         await self.ws.send(msgpack.packb(msg) if self.binary else json.dumps(msg))
@@ -106,6 +116,9 @@ class _Client:
             msg = await asyncio.wait_for(self.inbox.get(), max(0.01, deadline - time.monotonic()))
             if msg["type"] == kind:
                 return msg
+            if msg["type"] == "_closed":
+                self.inbox.put_nowait(msg)  # every later wait fails the same way
+                raise GatewayClosed(f"gateway closed the connection: {msg['code']} {msg['reason']}".strip())
 
 
 class _Operator:

@@ -77,7 +77,7 @@ def sim_headset(
     from websockets.exceptions import InvalidStatus, WebSocketException
 
     from backend.config import get_settings
-    from gateway.headset import Faults, Headset, HeadsetOptions
+    from gateway.headset import Faults, GatewayClosed, Headset, HeadsetOptions
 
     settings = get_settings()
     raw = token or (settings.token.get_secret_value() if settings.token else "")
@@ -100,6 +100,10 @@ def sim_headset(
 
         try:
             summary = asyncio.run(Headset(opts, on_episode).run())
+        except GatewayClosed as exc:
+            typer.echo(f"error: {exc}; the {int(bar.tasks[handle].completed)} episodes saved before it are kept "
+                       "(the gateway log says more)", err=True)
+            raise typer.Exit(1) from exc
         except (OSError, InvalidStatus, WebSocketException) as exc:
             raise ConfigError("gateway_url", f"cannot talk to the gateway at {base} ({exc})",
                               "Start it with `dexlab up` or `dexlab gateway`, or set DEXLAB_GATEWAY_URL.") from exc

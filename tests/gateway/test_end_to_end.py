@@ -62,3 +62,31 @@ def test_sim_headset_records_successful_demos(dexlab_env, make_token, tmp_path: 
     assert arrays["next.success"][-1] and arrays["next.done"][-1]
     assert arrays["hand.right.joints"].shape[1:] == (26, 8)
     assert (arrays["hand.seq"][1:] > arrays["hand.seq"][:-1]).all()  # no duplicates, no reordering
+
+
+def test_sim_headset_reports_a_gateway_that_closes_mid_session(dexlab_env, make_token, tmp_path: Path) -> None:  # noqa: ANN001
+    """The gateway going away mid-stream is a clear GatewayClosed with its close code, not a timeout."""
+    from gateway.headset import GatewayClosed
+
+    opts = HeadsetOptions(url="", token=make_token("write"), task="bottle", dataset="closed", episodes=50)
+
+    async def scenario() -> tuple[BaseException | None, float]:
+        port, stop = free_port(), asyncio.Event()
+        server = asyncio.create_task(serve_gateway("127.0.0.1", port, CalibrationStore(tmp_path / "c.json"), stop))
+        await asyncio.sleep(0.2)
+        opts.url = f"ws://127.0.0.1:{port}"
+        headset = asyncio.create_task(Headset(opts).run())
+        await asyncio.sleep(2.0)  # mid-episode
+        stop.set()
+        t0 = asyncio.get_running_loop().time()
+        try:
+            await asyncio.wait_for(headset, 8)
+            raised = None
+        except GatewayClosed as exc:
+            raised = exc
+        await server
+        return raised, asyncio.get_running_loop().time() - t0
+
+    raised, seconds = asyncio.run(scenario())
+    assert isinstance(raised, GatewayClosed) and "1001" in str(raised), raised
+    assert seconds < 5  # not the 10-s robot_state timeout
