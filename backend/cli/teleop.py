@@ -101,8 +101,9 @@ def sim_headset(
         try:
             summary = asyncio.run(Headset(opts, on_episode).run())
         except GatewayClosed as exc:
-            typer.echo(f"error: {exc}; the {int(bar.tasks[handle].completed)} episodes saved before it are kept "
-                       "(the gateway log says more)", err=True)
+            saved = int(bar.tasks[handle].completed)
+            kept = f"; the {saved} episodes saved before it are kept" if saved else ""
+            typer.echo(f"error: {exc}{kept} (the gateway log says more)", err=True)
             raise typer.Exit(1) from exc
         except (OSError, InvalidStatus, WebSocketException) as exc:
             raise ConfigError("gateway_url", f"cannot talk to the gateway at {base} ({exc})",

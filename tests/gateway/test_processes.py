@@ -84,3 +84,17 @@ def test_supervisor_sigterm_alone_stops_its_workers(dexlab_env, tmp_path: Path) 
     for pid in workers:
         wait_for(lambda pid=pid: not os.path.exists(f"/proc/{pid}"), timeout=10, what=f"worker {pid} to exit")
     assert not _listening(port)
+
+
+def test_sim_headset_with_a_wrong_token_says_so_and_exits_1(dexlab_env, tmp_path: Path) -> None:  # noqa: ANN001
+    port = free_port()
+    env = {**dexlab_env, "DEXLAB_GATEWAY_PORT": str(port)}
+    gateway = dexlab_process(["gateway", "--workers", "1"], env, tmp_path / "gateway.log")
+    wait_for(lambda: _listening(port) or gateway.poll() is not None, timeout=60, what="gateway to listen")
+    headset = dexlab_process(["sim-headset", "--task", "bottle", "--dataset", "nope", "--episodes", "1",
+                              "--token", "dxl_wrong", "--url", f"ws://127.0.0.1:{port}"], env, tmp_path / "hs.log")
+    assert headset.wait(timeout=60) == 1
+    errors = [line for line in (tmp_path / "hs.log").read_text().splitlines() if line.startswith("error:")]
+    assert errors == ["error: gateway closed the connection: 1008 missing or invalid token (write scope required) "
+                      "(the gateway log says more)"]
+    assert stop_process(gateway) == 0, (tmp_path / "gateway.log").read_text()
