@@ -24,7 +24,7 @@ run: $(STAMP)
 ## Run the whole test suite (and PostgreSQL + Redis too when DEXLAB_TEST_* are set).
 test: $(STAMP)
 	bash scripts/ensure-test-tools.sh
-	$(BIN)/ruff check backend worker gateway tests benchmarks
+	$(BIN)/ruff check backend worker gateway tests benchmarks scripts
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)
