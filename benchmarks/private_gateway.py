@@ -22,7 +22,6 @@ class PrivateGateway:
     base_url: str  # ws://127.0.0.1:PORT
     token: str  # write scope
     proc: subprocess.Popen
-    data_dir: Path
 
 
 def _free_port() -> int:
@@ -53,7 +52,7 @@ def private_gateway(workers: int = 1, prefix: str = "dexlab-bench-") -> Iterator
         token = create_token(session, scope=Scope.write, name="bench")[1]
     reset_engine_cache()  # hold no SQLite connection while the gateway writes
     proc = subprocess.Popen([sys.executable, "-m", "backend.cli", "gateway", "--workers", str(workers)],
-                            cwd=REPO, env={**os.environ, **env},
+                            cwd=REPO, env=dict(os.environ),
                             stdout=open(tmp / "gateway.log", "wb"), stderr=subprocess.STDOUT)
     try:
         deadline = time.time() + 60
@@ -62,7 +61,7 @@ def private_gateway(workers: int = 1, prefix: str = "dexlab-bench-") -> Iterator
                 sys.exit(f"gateway did not start (log: {tmp / 'gateway.log'})")
             time.sleep(0.2)
         time.sleep(1.0 if workers > 1 else 0.0)  # every worker listening, not just the first
-        yield PrivateGateway(f"ws://127.0.0.1:{port}", token, proc, tmp)
+        yield PrivateGateway(f"ws://127.0.0.1:{port}", token, proc)
     finally:
         proc.terminate()
         if proc.wait(30) != 0:

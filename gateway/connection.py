@@ -60,7 +60,7 @@ class ErrorBudget:
     def spend(self, now_s: float) -> bool:
         """Take one error from the budget; False once it is overdrawn (the client is flooding errors)."""
         if self.last_s is not None:
-            self.tokens = min(ERROR_BURST, self.tokens + (now_s - self.last_s) * ERROR_REFILL_PER_S)
+            self.tokens = min(ERROR_BURST, self.tokens + max(0.0, now_s - self.last_s) * ERROR_REFILL_PER_S)
         self.last_s = now_s
         self.tokens -= 1
         return self.tokens >= 0

@@ -1,6 +1,6 @@
-"""Print the protocol's JSON Schemas into docs/protocol.md §3 (`--check`: fail if the doc is stale).
+"""Print the protocol's JSON Schemas into docs/protocol.md §3 (tests/gateway/test_protocol_doc.py checks it).
 
-    .venv/bin/python scripts/protocol_schemas.py [--check]
+    .venv/bin/python scripts/protocol_schemas.py
 
 The pydantic models (gateway/protocol.py, worker/robot/protocol.py) are the source of truth; the doc's
 three ```json blocks under "## 3. JSON Schemas" are rewritten from them, in order.
@@ -8,7 +8,6 @@ three ```json blocks under "## 3. JSON Schemas" are rewritten from them, in orde
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 import sys
@@ -41,14 +40,7 @@ def rendered(doc: str) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="Exit 1 if docs/protocol.md differs from the models.")
-    args = ap.parse_args()
-    doc = DOC.read_text()
-    new = rendered(doc)
-    if args.check:
-        sys.exit(0 if new == doc else "docs/protocol.md §3 is stale: run scripts/protocol_schemas.py")
-    DOC.write_text(new)
+    DOC.write_text(rendered(DOC.read_text()))
 
 
 if __name__ == "__main__":
