@@ -108,10 +108,12 @@ class EpisodeRecorder:
         if head is not None:
             head_row[:] = head
 
-    def add_step(self, *, state: np.ndarray, action: np.ndarray, reward: float, done: bool,
-                 info: dict[str, Any], t_server_ns: int, timestamp: float, extra_events: dict[str, bool]) -> None:
-        """Record one control step: the state before it, the action applied, reward terms and events."""
+    def add_step(self, *, state: np.ndarray, next_state: np.ndarray, action: np.ndarray, reward: float,
+                 done: bool, info: dict[str, Any], t_server_ns: int, timestamp: float,
+                 extra_events: dict[str, bool]) -> None:
+        """Record one control step: the states before and after it, the action applied, reward terms and events."""
         values: dict[str, Any] = {"observation.state": np.asarray(state, dtype=np.float32),
+                                  "next.observation.state": np.asarray(next_state, dtype=np.float32),
                                   "action": np.asarray(action, dtype=np.float32), "next.reward": reward,
                                   "next.done": done, "next.success": bool(info.get("success", False)),
                                   "timestamp": timestamp, "step.t_server_ns": t_server_ns}
@@ -129,8 +131,8 @@ class EpisodeRecorder:
     def arrays(self) -> dict[str, np.ndarray]:
         """Every array under its docs/CONTRACTS.md name."""
         out: dict[str, np.ndarray] = {}
-        dtypes = {"observation.state": np.float32, "action": np.float32, "next.reward": np.float32,
-                  "timestamp": np.float64, "step.t_server_ns": np.int64}
+        dtypes = {"observation.state": np.float32, "next.observation.state": np.float32, "action": np.float32,
+                  "next.reward": np.float32, "timestamp": np.float64, "step.t_server_ns": np.int64}
         for key, values in self._steps.items():
             dtype = dtypes.get(key, bool if key.startswith(("event.", "next.d", "next.s")) else np.float32)
             out[key] = np.asarray(values, dtype=dtype)

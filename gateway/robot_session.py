@@ -109,8 +109,8 @@ class RobotSession:
             obs, reward, terminated, truncated, info = await asyncio.to_thread(self.env.step, action)
             t_ns = self.clock()
             self.obs, self.done = obs, bool(terminated or truncated)
-            self.recorder.add_step(state=state, action=action, reward=float(reward), done=self.done, info=info,
-                                   t_server_ns=t_ns, timestamp=self.step_index / self.control_hz,
+            self.recorder.add_step(state=state, next_state=obs, action=action, reward=float(reward), done=self.done,
+                                   info=info, t_server_ns=t_ns, timestamp=self.step_index / self.control_hz,
                                    extra_events={"clutch": self.clutch, "hold": hold is not None})
             self.step_index += 1
             self.emit(self._robot_state(action, float(reward), info, hold, t_ns))

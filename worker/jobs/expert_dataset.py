@@ -24,7 +24,7 @@ def rollout_expert(task: str, seed: int) -> tuple[dict[str, np.ndarray], bool]:
     expert = ScriptedExpert(env)
     obs, _ = env.reset(seed=seed)
     expert.reset()
-    states, actions, rewards, dones, successes = [], [], [], [], []
+    states, next_states, actions, rewards, dones, successes = [], [], [], [], [], []
     terms: dict[str, list[float]] = {t: [] for t in REWARD_TERMS}
     events: dict[str, list[bool]] = {e: [] for e in EVENTS}
     done = False
@@ -33,6 +33,7 @@ def rollout_expert(task: str, seed: int) -> tuple[dict[str, np.ndarray], bool]:
         states.append(obs)
         actions.append(action)
         obs, reward, terminated, truncated, info = env.step(action)
+        next_states.append(obs)
         done = terminated or truncated
         rewards.append(reward)
         dones.append(done)
@@ -45,6 +46,7 @@ def rollout_expert(task: str, seed: int) -> tuple[dict[str, np.ndarray], bool]:
     t = len(actions)
     arrays = {
         "observation.state": np.asarray(states, dtype=np.float32),
+        "next.observation.state": np.asarray(next_states, dtype=np.float32),
         "action": np.asarray(actions, dtype=np.float32),
         "next.reward": np.asarray(rewards, dtype=np.float32),
         "next.done": np.asarray(dones, dtype=bool),
