@@ -11,7 +11,7 @@ from playwright.sync_api import expect
 from tests.api.robot_endpoints import exported_policy, robot_process
 from tests.browser.conftest import screenshot
 from tests.deploy.training import train_tiny_bc_policy
-from tests.utils.processes import start_worker, stop_process
+from tests.utils.processes import start_worker, stop_process, wait_for
 
 
 def test_token_prompt_then_start_probe_run_and_watch_its_curve_grow(page_for, dexlab_env, tmp_path, factory):
@@ -103,6 +103,29 @@ def test_runs_table_compare_and_run_page(page_for, factory):
     screenshot(page, "run-detail")
 
 
+def _settled(api: httpx.Client, headers: dict[str, str], *, deployments: int, episodes: int) -> dict:
+    """Wait for the event the card then shows: the robot has `deployments` records, none pending, and its
+    current one counts `episodes` evaluation episodes; returns that current deployment.
+
+    (A push can take seconds on a loaded host; the test waits for it to finish, not for a fixed time.)
+    """
+    seen: dict[str, dict] = {}
+
+    def done() -> bool:
+        robot = api.get("/api/v1/robots", headers=headers).json()["data"][0]
+        history = api.get(f"/api/v1/robots/{robot['id']}/deployments", headers=headers).json()["data"]
+        seen["current"] = robot["current"]
+        return (len(history) == deployments and all(d["status"] != "pending" for d in history)
+                and robot["current"] is not None and robot["current"]["episodes"] == episodes)
+
+    wait_for(done, timeout=120, what=f"{deployments} settled deployments, the current one with {episodes} episodes")
+    return seen["current"]
+
+
+SHOWN_MS = 15_000
+"""How long the card may take to show a state the API already has (it polls every 2 s)."""
+
+
 def test_register_robot_deploy_policy_and_see_it_active(page_for, live_server, factory, make_token, dexlab_env,
                                                          tmp_path):
     write = {"Authorization": f"Bearer {make_token('write')}"}
@@ -127,30 +150,32 @@ def test_register_robot_deploy_policy_and_see_it_active(page_for, live_server, f
             card.locator("[data-policy]").select_option(str(trained["id"]))
             card.locator("[data-episodes]").fill("6")
             card.locator("[data-deploy]").click()
-            expect(current).to_contain_text("active")
+            first = _settled(api, write, deployments=1, episodes=6)
+            assert first["policy_id"] == trained["id"] and first["status"] == "active"
+            expect(current).to_contain_text("active", timeout=SHOWN_MS)
             expect(current).to_contain_text(f"#{trained['id']}")
-            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("6", timeout=30_000)
-            first = api.get("/api/v1/robots", headers=write).json()["data"][0]["current"]
-            assert first["policy_id"] == trained["id"] and first["episodes"] == 6
+            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("6")
             expect(current.locator(".stat", has_text="Success rate")).to_contain_text(
                 f"{100 * first['success_rate']:.0f}%")
             card.locator("[data-policy]").select_option(str(other))
             card.locator("[data-episodes]").fill("0")
             card.locator("[data-deploy]").click()
+            assert _settled(api, write, deployments=2, episodes=0)["policy_id"] == other
             history = card.locator("[data-history] tr")
             expect(history).to_have_count(3)
-            expect(history.nth(1)).to_contain_text("active")
+            expect(history.nth(1)).to_contain_text("active", timeout=SHOWN_MS)
             expect(history.nth(2)).to_contain_text("superseded")
             card.locator("[data-rollback]").click()
-            expect(card.locator("[data-history]")).to_contain_text("rolled_back")
+            assert _settled(api, write, deployments=3, episodes=0)["policy_id"] == trained["id"]
+            expect(card.locator("[data-history]")).to_contain_text("rolled_back", timeout=SHOWN_MS)
             expect(history).to_have_count(4)
             expect(history.nth(1)).to_contain_text("active")
             expect(current).to_contain_text(f"#{trained['id']}")
             card.locator("[data-episodes]").fill("4")
             card.locator("[data-evaluate]").click()
-            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("4", timeout=30_000)
-            again = api.get("/api/v1/robots", headers=write).json()["data"][0]["current"]
-            assert again["policy_id"] == trained["id"] and again["episodes"] == 4
+            again = _settled(api, write, deployments=3, episodes=4)
+            assert again["policy_id"] == trained["id"]
+            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("4", timeout=SHOWN_MS)
             expect(current.locator(".stat", has_text="Success rate")).to_contain_text(
                 f"{100 * again['success_rate']:.0f}%")
             card.locator("[data-health]").click()

@@ -2,17 +2,21 @@
 
 Only the deterministic action path is exported (obs -> normalise -> MLP -> tanh or clip); critics, the
 projection head, the log-std head and optimiser state stay behind. ``LoadedPolicy`` computes actions in
-numpy (no torch calls, no network classes), but this module imports torch at module level for
-``export_policy``, so importing it, even just for ``LoadedPolicy``, still needs torch installed.
+numpy (no torch calls, no network classes) and this module imports torch only inside ``export_policy``,
+so a robot endpoint loads a policy without importing torch (seconds of CPU on a busy host).
 """
+
+from __future__ import annotations
 
 import hashlib
 import json
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 from safetensors.numpy import load as load_numpy
-from safetensors.torch import save as save_torch
+
+if TYPE_CHECKING:
+    import torch
 
 FORMAT = "dexlab-policy/1"
 
@@ -36,6 +40,9 @@ def export_policy(
         normalisation: (mean, std) applied to observations first, or None.
         extra: JSON-able fields added under "training" (e.g. the run's config, seed, step).
     """
+    import torch
+    from safetensors.torch import save as save_torch
+
     if output not in ("tanh", "clip"):
         raise ValueError(f"Unknown output {output!r}. Available: tanh, clip")
     tensors = {}
@@ -79,7 +86,7 @@ class LoadedPolicy:
         self.layers, self.output, self.normalisation, self.config = layers, output, normalisation, config
 
     @classmethod
-    def from_bytes(cls, weights: bytes, config: dict) -> "LoadedPolicy":
+    def from_bytes(cls, weights: bytes, config: dict) -> LoadedPolicy:
         if config.get("format") != FORMAT:
             raise ValueError(f"Unsupported policy format {config.get('format')!r}; expected {FORMAT!r}")
         arrays = load_numpy(weights)
