@@ -56,6 +56,10 @@ class Settings(BaseSettings):
     max_run_attempts: int = Field(default=3, description="How often a run is started before it is marked failed.")
     worker_concurrency: int = Field(default=1, description="Tasks one `dexlab worker` runs at once.")
     cors_origins: list[str] = Field(default_factory=list, description="Allowed CORS origins (off by default).")
+    tls_cert: Path | None = Field(
+        default=None, description="PEM certificate (chain): serve the API over https and the gateway over wss.",
+    )
+    tls_key: Path | None = Field(default=None, description="PEM private key of `DEXLAB_TLS_CERT`.")
 
     @field_validator("api_port", "gateway_port", "robot_port")
     @classmethod

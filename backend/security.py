@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import secrets
+from datetime import datetime
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -22,8 +23,8 @@ def token_digest(raw_token: str) -> str:
     return hmac.new(key, raw_token.encode(), hashlib.sha256).hexdigest()
 
 
-def create_token(session: Session, *, scope: Scope, name: str = "", operator: str | None = None
-                 ) -> tuple[ApiToken, str]:
+def create_token(session: Session, *, scope: Scope, name: str = "", operator: str | None = None,
+                 expires_at: datetime | None = None) -> tuple[ApiToken, str]:
     """Store a new token and return (row, raw token); the raw token is shown once, never stored."""
     raw = TOKEN_PREFIX + secrets.token_urlsafe(32)
     operator_row = None
@@ -33,7 +34,7 @@ def create_token(session: Session, *, scope: Scope, name: str = "", operator: st
             operator_row = Operator(name=operator)
             session.add(operator_row)
     row = ApiToken(name=name, prefix=raw[: len(TOKEN_PREFIX) + 6], digest=token_digest(raw),
-                   scope=scope.value, operator=operator_row)
+                   scope=scope.value, operator=operator_row, expires_at=expires_at)
     session.add(row)
     session.flush()
     return row, raw
@@ -47,6 +48,8 @@ def authenticate(session: Session, raw_token: str | None, required: Scope = Scop
     if row is None or row.revoked_at is not None or not Scope(row.scope).allows(required):
         return None
     now = utcnow()
+    if row.expires_at is not None and _aware(row.expires_at) <= now:
+        return None
     last = row.last_used_at
     if last is None or (now - _aware(last)).total_seconds() > 60:
         row.last_used_at = now

@@ -27,13 +27,19 @@ class Service:
 
 def planned_services(settings: Settings, *, start_worker: bool, robot_task: str) -> list[Service]:
     """The services `dexlab up` starts, with the URLs to print."""
+    from backend.tls import tls_files
+
     dexlab = [sys.executable, "-m", "backend.cli"]
+    tls = tls_files(settings)  # https + wss (a secure context for the WebXR page) when configured
+    ssl_args = ["--ssl-certfile", tls[0], "--ssl-keyfile", tls[1]] if tls else []
+    http, ws = ("https", "wss") if tls else ("http", "ws")
     services = [Service("api", [sys.executable, "-m", "uvicorn", "backend.api.main:app", "--host",
-                                settings.api_host, "--port", str(settings.api_port), "--log-level", "warning"],
-                        f"http://{settings.api_host}:{settings.api_port}/")]
+                                settings.api_host, "--port", str(settings.api_port), "--log-level", "warning",
+                                *ssl_args],
+                        f"{http}://{settings.api_host}:{settings.api_port}/ (headset page: /teleop)")]
     if importlib.util.find_spec("gateway.server") is not None:
         services.append(Service("gateway", [*dexlab, "gateway"],
-                                f"ws://{settings.api_host}:{settings.gateway_port}/v1/teleop"))
+                                f"{ws}://{settings.api_host}:{settings.gateway_port}/v1/teleop"))
     if importlib.util.find_spec("worker.robot.server") is not None:
         services.append(Service("robot", [*dexlab, "robot", "--task", robot_task],
                                 f"ws://{settings.api_host}:{settings.robot_port}/v1/robot"))

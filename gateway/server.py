@@ -109,10 +109,20 @@ async def handle_socket(ws: ServerConnection, calibrations: CalibrationStore) ->
 
 async def serve_gateway(host: str, port: int, calibrations: CalibrationStore, stop: asyncio.Event,
                         reuse_port: bool = False) -> None:
+    from backend.config import get_settings
+    from backend.tls import server_context
+
     async with serve(lambda ws: handle_socket(ws, calibrations), host, port, process_request=_reject_path,
                      max_size=SOCKET_MAX_BYTES, compression=None, ping_interval=20, ping_timeout=20,
-                     reuse_port=reuse_port or None):
+                     reuse_port=reuse_port or None, ssl=server_context(get_settings())):  # wss with DEXLAB_TLS_*
         await stop.wait()
+
+
+def gateway_scheme() -> str:
+    """`wss` when DEXLAB_TLS_CERT / DEXLAB_TLS_KEY are set, else `ws`."""
+    from backend.config import get_settings
+
+    return "wss" if get_settings().tls_cert else "ws"
 
 
 def run(host: str, port: int, workers: int = 1) -> int:
@@ -152,7 +162,7 @@ def serve_forever(host: str, port: int, reuse_port: bool = False, announce: bool
             watcher.cancel()
 
     if announce:
-        print(f"gateway listening on ws://{host}:{port}{PATH}", flush=True)
+        print(f"gateway listening on {gateway_scheme()}://{host}:{port}{PATH}", flush=True)
     asyncio.run(main())
     if parent_pid is not None:  # a worker has stopped: the supervisor's SIGTERM may still come (Python's
         for sig in (signal.SIGTERM, signal.SIGINT):  # exit restores SIG_DFL for Python-level handlers)
@@ -191,7 +201,7 @@ def supervise(host: str, port: int, workers: int) -> int:
     try:
         for _ in range(workers):
             procs.append(subprocess.Popen(_worker_command(host, port), env={**os.environ, "PYTHONUNBUFFERED": "1"}))
-        print(f"gateway listening on ws://{host}:{port}{PATH} ({workers} worker processes: "
+        print(f"gateway listening on {gateway_scheme()}://{host}:{port}{PATH} ({workers} worker processes: "
               f"{', '.join(str(p.pid) for p in procs)})", flush=True)
         while not stopping and all(p.poll() is None for p in procs):
             time.sleep(0.2)

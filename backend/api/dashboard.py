@@ -1,4 +1,4 @@
-"""Serves the dashboard (frontend/) at `/`."""
+"""Serves the dashboard (frontend/) at `/` and the WebXR teleop page at `/teleop`."""
 
 from __future__ import annotations
 
@@ -22,3 +22,11 @@ def mount_dashboard(app: FastAPI) -> None:
         if index.is_file():
             return FileResponse(index)
         return HTMLResponse("<h1>dexlab</h1><p>API at <a href='/api/v1/docs'>/api/v1/docs</a></p>")
+
+    @app.get("/teleop", include_in_schema=False)
+    def teleop() -> HTMLResponse:
+        """The headset page, told which port the gateway listens on."""
+        from backend.config import get_settings
+
+        html = (FRONTEND_DIR / "teleop.html").read_text()
+        return HTMLResponse(html.replace("{{GATEWAY_PORT}}", str(get_settings().gateway_port)))

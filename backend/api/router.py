@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter
 
-from backend.api.routes import datasets, episodes, evaluations, health, metrics, policies, robots, runs
+from backend.api.routes import datasets, episodes, evaluations, health, metrics, policies, robots, runs, teleop
 
 api_router = APIRouter()
 api_router.include_router(health.router)
@@ -13,3 +13,4 @@ api_router.include_router(metrics.router)
 api_router.include_router(evaluations.router)
 api_router.include_router(policies.router)
 api_router.include_router(robots.router)
+api_router.include_router(teleop.router)

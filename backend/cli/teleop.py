@@ -20,15 +20,17 @@ def gateway(host: str = typer.Option("", help="Bind address (default DEXLAB_API_
                                         help="Gateway processes sharing the port (SO_REUSEPORT); "
                                              "default DEXLAB_GATEWAY_WORKERS (0: one per CPU core, at most 4).")
             ) -> None:
-    """Serve the AR teleop protocol at ws://HOST:PORT/v1/teleop until Ctrl-C / SIGTERM."""
+    """Serve the AR teleop protocol at ws://HOST:PORT/v1/teleop (wss with DEXLAB_TLS_*) until Ctrl-C / SIGTERM."""
     from backend.config import get_settings
     from backend.db.engine import check_database, get_engine
+    from backend.tls import server_context
     from worker.preflight import check_port_free
 
     settings = get_settings()
     host, port = host or settings.api_host, port or settings.gateway_port
     check_database(get_engine())
     check_port_free(host, port, "gateway_port")
+    server_context(settings)  # a bad DEXLAB_TLS_* fails here, in one line, before any worker starts
     from gateway.server import run
 
     raise typer.Exit(run(host, port, workers or settings.resolved_gateway_workers()))

@@ -6,6 +6,7 @@ import { newRunPage } from "./pages/new_run.js";
 import { comparePage } from "./pages/compare.js";
 import { datasetsPage, episodePage } from "./pages/datasets.js";
 import { robotsPage } from "./pages/robots.js";
+import { headsetPage } from "./pages/headset.js";
 
 const routes = [
   [/^#\/runs\/(\d+)$/, (m) => runPage(+m[1]), "runs"],
@@ -14,6 +15,7 @@ const routes = [
   [/^#\/datasets(\?.*)?$/, () => datasetsPage(), "datasets"],
   [/^#\/episodes\/(\d+)$/, (m) => episodePage(+m[1]), "datasets"],
   [/^#\/robots$/, () => robotsPage(), "robots"],
+  [/^#\/headset$/, () => headsetPage(), "headset"],
   [/^.*$/, () => runsPage(), "runs"],
 ];
 

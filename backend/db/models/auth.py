@@ -50,5 +50,6 @@ class ApiToken(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     last_used_at: Mapped[datetime | None]
     revoked_at: Mapped[datetime | None]
+    expires_at: Mapped[datetime | None]  # short-lived tokens (teleop links); None: until revoked
 
     operator: Mapped[Operator | None] = relationship(back_populates="tokens")

@@ -1,0 +1,27 @@
+"""token expiry (short-lived teleop link tokens)
+
+Revision ID: 0003
+Revises: 0002
+Create Date: 2026-12-18 00:50:00.000000
+"""
+
+from collections.abc import Sequence
+
+import sqlalchemy as sa
+from alembic import op
+
+
+revision: str = "0003"
+down_revision: str | None = '0002'
+branch_labels: str | Sequence[str] | None = None
+depends_on: str | Sequence[str] | None = None
+
+
+def upgrade() -> None:
+    with op.batch_alter_table('api_tokens') as batch_op:
+        batch_op.add_column(sa.Column('expires_at', sa.DateTime(timezone=True), nullable=True))
+
+
+def downgrade() -> None:
+    with op.batch_alter_table('api_tokens') as batch_op:
+        batch_op.drop_column('expires_at')

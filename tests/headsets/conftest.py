@@ -1,0 +1,151 @@
+"""Headset clients against a real stack: the API (serving /teleop) and a gateway process, over ws:// or wss://.
+
+The WebXR page runs in headless Debian Chromium with `iwer` (npm, installed by scripts/ensure-test-tools.sh
+into tests/headsets/js/node_modules) injected by the test only; the C# protocol core runs under Mono.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import ipaddress
+import os
+import socket
+import ssl
+import subprocess
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.utils.processes import REPO_ROOT, dexlab_process, stop_process, wait_for
+
+IWER_JS = Path(__file__).parent / "js" / "node_modules" / "iwer" / "build" / "iwer.js"
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@dataclass(frozen=True)
+class Cert:
+    cert: Path
+    key: Path
+
+    def client_context(self) -> ssl.SSLContext:
+        """A client context that trusts exactly this certificate."""
+        return ssl.create_default_context(cafile=str(self.cert))
+
+
+def make_self_signed(directory: Path, host: str = "127.0.0.1") -> Cert:
+    """A self-signed certificate (EC P-256, 1 day) for `host`, written as PEM files."""
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import NameOID
+
+    key = ec.generate_private_key(ec.SECP256R1())
+    name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, host)])
+    now = dt.datetime.now(dt.UTC)
+    cert = (x509.CertificateBuilder().subject_name(name).issuer_name(name).public_key(key.public_key())
+            .serial_number(x509.random_serial_number()).not_valid_before(now - dt.timedelta(minutes=5))
+            .not_valid_after(now + dt.timedelta(days=1))
+            .add_extension(x509.SubjectAlternativeName([x509.IPAddress(ipaddress.ip_address(host)),
+                                                        x509.DNSName("localhost")]), critical=False)
+            .add_extension(x509.BasicConstraints(ca=True, path_length=None), critical=True)
+            .sign(key, hashes.SHA256()))
+    paths = Cert(directory / "cert.pem", directory / "key.pem")
+    paths.cert.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
+    paths.key.write_bytes(key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
+                                            serialization.NoEncryption()))
+    return paths
+
+
+@dataclass
+class Stack:
+    """URLs of a running API + gateway, the environment they share, and the certificate (wss only)."""
+
+    api_url: str
+    gateway_url: str
+    env: dict[str, str]
+    cert: Cert | None
+    logs: Path
+
+    def log(self, name: str) -> str:
+        return (self.logs / f"{name}.log").read_text(errors="replace")
+
+
+def _listening(port: int) -> bool:
+    with socket.socket() as s:
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+@pytest.fixture(params=["ws", "wss"])
+def stack(request: pytest.FixtureRequest, dexlab_env: dict[str, str], tmp_path: Path) -> Iterator[Stack]:
+    """The API (uvicorn) and `dexlab gateway --workers 1`, both with TLS for `wss`."""
+    secure = request.param == "wss"
+    api_port, gw_port = free_port(), free_port()
+    cert = make_self_signed(tmp_path) if secure else None
+    env = {**dexlab_env, "DEXLAB_GATEWAY_PORT": str(gw_port), "DEXLAB_API_PORT": str(api_port)}
+    if cert:
+        env |= {"DEXLAB_TLS_CERT": str(cert.cert), "DEXLAB_TLS_KEY": str(cert.key)}
+    gateway = dexlab_process(["gateway", "--workers", "1"], env, tmp_path / "gateway.log")
+    ssl_args = ["--ssl-certfile", str(cert.cert), "--ssl-keyfile", str(cert.key)] if cert else []
+    api_log = open(tmp_path / "api.log", "ab")  # noqa: SIM115 - closed after the process
+    api = subprocess.Popen([sys.executable, "-m", "uvicorn", "backend.api.main:app", "--host", "127.0.0.1",
+                            "--port", str(api_port), "--log-level", "warning", *ssl_args], cwd=REPO_ROOT,
+                           env={**os.environ, **env}, stdout=api_log, stderr=subprocess.STDOUT,
+                           start_new_session=True)
+    http, ws = ("https", "wss") if secure else ("http", "ws")
+    api_url = f"{http}://127.0.0.1:{api_port}"
+    verify: ssl.SSLContext | bool = cert.client_context() if cert else True
+
+    def api_up() -> bool:
+        try:
+            return httpx.get(api_url + "/api/v1/openapi.json", timeout=1, verify=verify).status_code == 200
+        except httpx.HTTPError:
+            return api.poll() is not None
+
+    try:
+        wait_for(lambda: _listening(gw_port) or gateway.poll() is not None, timeout=60, what="the gateway")
+        wait_for(api_up, timeout=60, what="the API server")
+        assert gateway.poll() is None, (tmp_path / "gateway.log").read_text()
+        yield Stack(api_url, f"{ws}://127.0.0.1:{gw_port}/v1/teleop", env, cert, tmp_path)
+    finally:
+        stop_process(api)
+        api_log.close()
+        stop_process(gateway)
+
+
+@pytest.fixture
+def chromium_page(stack: Stack) -> Iterator[object]:
+    """A headless Chromium page with an emulated Meta Quest 3 (iwer, hands as the input mode) installed
+    before any page script runs; `page.goto('/teleop')` opens the served page."""
+    from playwright.sync_api import sync_playwright
+
+    from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS
+
+    assert IWER_JS.is_file(), "iwer is missing: run scripts/ensure-test-tools.sh"
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+        # Chromium cannot be given a CA here: it accepts the test's self-signed certificate for page and socket.
+        context = browser.new_context(base_url=stack.api_url, ignore_https_errors=stack.cert is not None,
+                                      viewport={"width": 1200, "height": 900})
+        context.add_init_script(path=str(IWER_JS))
+        context.add_init_script("""
+          window.__xrDevice = new IWER.XRDevice(IWER.metaQuest3);
+          window.__xrDevice.primaryInputMode = 'hand';
+          window.__xrDevice.installRuntime({ forceInstall: true });""")
+        page = context.new_page()
+        page.set_default_timeout(20_000)
+        page.errors = []
+        page.on("pageerror", lambda exc: page.errors.append(str(exc)))
+        try:
+            yield page
+        finally:
+            context.close()
+            browser.close()
