@@ -164,7 +164,8 @@ async def handle_hand_frame(conn: Connection, msg: HandFrameData) -> None:
         conn.emit({"type": "ack", "last_seq": seq, "t_server_ns": t_server})
     if episode is not None and episode.robot is not None:
         control = hands.get(CONTROL_HAND)
-        fresh = None if stale or control is None else FreshFrame(*control, t_server, hello.frame, conn.calibration)
+        fresh = (None if stale or control is None
+                 else FreshFrame(*control, t_server, hello.frame, conn.calibration, seq))
         await episode.robot.offer(fresh)
 
 

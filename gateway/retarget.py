@@ -20,43 +20,74 @@ from gateway.joints import FINGERS, PALM, THUMB
 JOINT_TO_EE = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
 
 
+MIN_BONE_M = 1e-6
+"""Bones shorter than this (coincident joints) carry no direction: their finger is left out."""
+
+
+class UnusablePose(ValueError):
+    """A frame that passed validation but cannot drive the robot (e.g. a palm without an orientation)."""
+
+
 @dataclass(frozen=True)
 class HandCommand:
-    """What the operator's hand asks for, in the robot base frame."""
+    """What the operator's hand asks for, in the robot base frame (None: keep the last hand command)."""
 
     position: np.ndarray
     rotation: np.ndarray
-    closure: float
-    opposition: float
+    closure: float | None
+    opposition: float | None
+
+
+def _unit(v: np.ndarray) -> np.ndarray | None:
+    """`v` normalised, or None when it is too short (or overflowed) to have a direction."""
+    n = float(np.linalg.norm(v))
+    return v / n if MIN_BONE_M < n < np.inf else None
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0)))
+    """Angle between two unit vectors."""
+    return float(np.arccos(np.clip(a @ b, -1.0, 1.0)))
 
 
-def finger_closure(rows: np.ndarray) -> float:
-    """Mean over the four fingers of MCP+PIP+DIP flexion, scaled from open (0) to fist (1)."""
+def finger_closure(rows: np.ndarray) -> float | None:
+    """Mean over the four fingers of MCP+PIP+DIP flexion, scaled from open (0) to fist (1).
+
+    A finger with a degenerate bone (coincident joints) is left out; None when no finger is usable.
+    """
     span = float(np.sum(FLEX_CLOSED - FLEX_OPEN))
     values = []
-    for ids in FINGERS.values():
-        bones = np.diff(rows[list(ids), :3], axis=0)
-        flex = sum(_angle(bones[k], bones[k + 1]) for k in range(3))
-        values.append((flex - float(np.sum(FLEX_OPEN))) / span)
-    return float(np.clip(np.mean(values), 0.0, 1.0))
+    with np.errstate(over="ignore", invalid="ignore"):  # huge but finite joints overflow to inf: _unit drops them
+        for ids in FINGERS.values():
+            bones = [_unit(b) for b in np.diff(rows[list(ids), :3], axis=0)]
+            if any(b is None for b in bones):
+                continue
+            flex = sum(_angle(bones[k], bones[k + 1]) for k in range(3))
+            values.append((flex - float(np.sum(FLEX_OPEN))) / span)
+    return float(np.clip(np.mean(values), 0.0, 1.0)) if values else None
 
 
-def thumb_opposition(rows: np.ndarray) -> float:
-    """Where the thumb metacarpal points between alongside the index (0) and across the palm (1)."""
-    palm_rot = quat_to_matrix(rows[PALM, 3:7])
-    d = palm_rot.T @ (rows[THUMB[1], :3] - rows[THUMB[0], :3])
+def thumb_opposition(rows: np.ndarray, palm_rot: np.ndarray) -> float | None:
+    """Where the thumb metacarpal points between alongside the index (0) and across the palm (1); None if degenerate."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        d = _unit(palm_rot.T @ (rows[THUMB[1], :3] - rows[THUMB[0], :3]))
+    if d is None:
+        return None
     to_rest, to_opp = _angle(d, THUMB_REST), _angle(d, THUMB_OPPOSED)
     return float(np.clip(to_rest / max(to_rest + to_opp, 1e-9), 0.0, 1.0))
 
 
 def hand_command(rows: np.ndarray) -> HandCommand:
-    """Palm pose (robot palm convention), closure and opposition of one hand's (26, 8) base-frame rows."""
-    rotation = quat_to_matrix(rows[PALM, 3:7]) @ JOINT_TO_EE
-    return HandCommand(rows[PALM, :3].copy(), rotation, finger_closure(rows), thumb_opposition(rows))
+    """Palm pose (robot palm convention), closure and opposition of one hand's (26, 8) base-frame rows.
+
+    Raises UnusablePose when the palm has no usable pose (a palm joint not flagged valid is not checked
+    by the protocol, so its quaternion may be anything finite).
+    """
+    quat, position = rows[PALM, 3:7], rows[PALM, :3]
+    norm = float(np.linalg.norm(quat))
+    if not (0.5 < norm < 2.0 and np.isfinite(position).all()):
+        raise UnusablePose(f"palm pose unusable (quaternion norm {norm:.3g})")
+    palm_rot = quat_to_matrix(quat)
+    return HandCommand(position.copy(), palm_rot @ JOINT_TO_EE, finger_closure(rows), thumb_opposition(rows, palm_rot))
 
 
 def ee_to_palm_joint(position: np.ndarray, quat_xyzw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -80,19 +111,19 @@ class Safety:
 
 
 def _rotation_step(r_from: np.ndarray, r_to: np.ndarray, limit: float, alpha: float) -> np.ndarray:
-    """Move `r_from` toward `r_to` by `alpha` of the way, at most `limit` rad (axis-angle)."""
-    rel = r_from.T @ r_to
-    angle = _angle_of(rel)
-    if angle < 1e-9:
+    """Move `r_from` toward `r_to` by `alpha` of the way, at most `limit` rad (axis-angle).
+
+    The axis comes from the relative quaternion, which stays well defined at a half turn (a flipped
+    palm), where the skew part of the matrix vanishes.
+    """
+    q = matrix_to_quat(r_from.T @ r_to)
+    sin_half = float(np.linalg.norm(q[:3]))
+    if sin_half < 1e-9:
         return r_to
-    axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]]) / (2 * np.sin(angle))
+    angle, axis = 2.0 * np.arctan2(sin_half, q[3]), q[:3] / sin_half
     step = min(alpha * angle, limit)
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     return r_from @ (np.eye(3) + np.sin(step) * k + (1 - np.cos(step)) * k @ k)
-
-
-def _angle_of(rel: np.ndarray) -> float:
-    return float(np.arccos(np.clip((np.trace(rel) - 1) / 2, -1.0, 1.0)))
 
 
 @dataclass
@@ -110,7 +141,10 @@ class Retargeter:
         self._ref = (np.asarray(pos, dtype=float), quat_to_matrix(np.asarray(quat, dtype=float)))
 
     def action(self, cmd: HandCommand) -> np.ndarray:
-        """The 8-d action moving toward `cmd` after workspace clamp, low-pass and per-step delta clamp."""
+        """The 8-d action moving toward `cmd` after workspace clamp, low-pass and per-step delta clamp.
+
+        Always finite and in [-1, 1]: anything else raises UnusablePose and leaves the filter state as it was.
+        """
         s = self.safety
         if self._ref is None:
             self.reset_reference()
@@ -122,12 +156,14 @@ class Retargeter:
             delta *= s.max_step_m / norm
         pos = ref_pos + delta
         rot = _rotation_step(ref_rot, cmd.rotation, s.max_step_rad, s.alpha)
-        self._ref = (pos, rot)
-        closure = self._hand[0] + s.alpha * (cmd.closure - self._hand[0])
-        opposition = self._hand[1] + s.alpha * (cmd.opposition - self._hand[1])
-        self._hand = (closure, opposition)
+        closure, opposition = (h if c is None else h + s.alpha * (c - h)
+                               for h, c in zip(self._hand, (cmd.closure, cmd.opposition), strict=True))
         q = self.env.robot.inverse_kinematics(pos, matrix_to_quat(rot))
-        return np.asarray(self.env.action_from_targets(q, closure, opposition), dtype=np.float32)
+        action = np.asarray(self.env.action_from_targets(q, closure, opposition), dtype=np.float32)
+        if action.shape != (8,) or not np.isfinite(action).all():
+            raise UnusablePose("retargeting gave a non-finite action")
+        self._ref, self._hand = (pos, rot), (closure, opposition)
+        return np.clip(action, -1.0, 1.0)
 
     def hold_action(self) -> np.ndarray:
         """Keep the arm where it is and the hand as last commanded; the next command re-anchors."""
