@@ -60,6 +60,9 @@ def test_sim_headset_records_successful_demos(dexlab_env, make_token, tmp_path: 
     steps = episodes[0].num_steps
     assert arrays["observation.state"].shape == (steps, 20) and arrays["action"].shape == (steps, 8)
     assert arrays["next.success"][-1] and arrays["next.done"][-1]
+    # the state after each step: the next step's state, and for the last step the true final state
+    assert (arrays["next.observation.state"][:-1] == arrays["observation.state"][1:]).all()
+    assert (arrays["next.observation.state"][-1] != arrays["observation.state"][-1]).any()
     assert arrays["hand.right.joints"].shape[1:] == (26, 8)
     assert (arrays["hand.seq"][1:] > arrays["hand.seq"][:-1]).all()  # no duplicates, no reordering
 
