@@ -1,15 +1,16 @@
-"""`dexlab bench reproduce`: the paper's comparison on this machine, written to docs/results.md."""
+"""`dexlab bench reproduce | report`: the paper's comparison, one committed file per run, then docs/results.md."""
 
 from __future__ import annotations
 
 import json
-import platform
-import time
+import shlex
 from pathlib import Path
 
 import typer
 
 bench_app = typer.Typer(help="Reproduce the paper's comparison.", no_args_is_help=True)
+
+RESULTS_HELP = "Folder of the committed result files (<task>/<run>.json)."
 
 
 def register(app: typer.Typer) -> None:
@@ -29,100 +30,138 @@ def _names(text: str) -> list[str]:
 def reproduce(
     tasks: str = typer.Option("bottle", "--tasks", help="Comma-separated: bottle,ball,drill."),
     algorithms: str = typer.Option("bc,ppo,sac,bc-sac,awac,cl-sac", "--algorithms"),
-    seeds: str = typer.Option("42,97,215", "--seeds"),
+    seeds: str = typer.Option("42,97,215,0,1", "--seeds"),
     demos: int = typer.Option(15, "--demos", help="Demonstrations for BC and the BC-initialised methods."),
     ablation: str = typer.Option("5,10,15,30,50", "--ablation", help="BC demo counts (Table III); '' to skip."),
-    budget_steps: int = typer.Option(20_000, "--budget-steps", help="Environment steps per RL run."),
+    budget_steps: int = typer.Option(15_000, "--budget-steps", help="Environment steps per RL run."),
+    budget_scale: str = typer.Option("sac=5,ppo=5", "--budget-scale",
+                                     help="Per-algorithm multipliers of --budget-steps, e.g. sac=5,ppo=5."),
     bc_updates: int = typer.Option(3_000, "--bc-updates", help="Gradient updates per BC run."),
     preset: str = typer.Option("fast", "--preset"),
     overrides: str = typer.Option("{}", "--set", help='JSON {"all": {...}, "<algo>": {...}} config overrides.'),
+    variants: list[str] = typer.Option([], "--variant",
+                                       help="Named variant LABEL=ALGO[:JSON], e.g. nocl=cl-sac:'{\"cl_weight\": 0}' "
+                                            "(repeatable); its files are <algo>-<label>-<seed>.json."),
+    final_episodes: int = typer.Option(50, "--final-episodes", min=1, help="Episodes of each final evaluation."),
     workers: int = typer.Option(2, "--workers", help="Worker processes to start (0: use running ones)."),
-    out: Path = typer.Option(Path("docs/results.md"), "--out"),
+    parallel: int = typer.Option(0, "--parallel", help="Jobs in the queue at once (0: one per worker, at least 1)."),
+    force: bool = typer.Option(False, "--force", help="Redo runs whose result file exists and matches."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="List what would run and what is skipped, run nothing."),
+    results: Path = typer.Option(Path("benchmarks/results"), "--results", help=RESULTS_HELP),
+    out: Path = typer.Option(Path("docs/results.md"), "--out", help="Results page rebuilt at the end."),
+    write_page: bool = typer.Option(True, "--report/--no-report", help="Rebuild --out from every file at the end."),
 ) -> None:
-    """Record demos via the simulated headset + gateway, train every method as jobs, write the report."""
+    """Train and evaluate every missing run; each run's result file is written as soon as it ends.
+
+    A run is skipped when its file exists with the same full resolved config (preset values, budget,
+    overrides, demo count) and final-evaluation size; interrupted runs still in the database are
+    picked up again, so the same command resumes the work over sessions and days.
+    """
+    from worker.bench import plan as pl
+
+    try:
+        opts = pl.ReproduceOptions(
+            tasks=_names(tasks), algorithms=_names(algorithms), seeds=_ints(seeds), demos=demos,
+            ablation=_ints(ablation), budget_steps=budget_steps, budget_scale=pl.parse_scale(budget_scale),
+            bc_updates=bc_updates, preset=preset, overrides=json.loads(overrides),
+            variants=[pl.parse_variant(v) for v in variants], final_episodes=final_episodes)
+        jobs = pl.plan_jobs(opts)
+        todo, done = pl.pending(jobs, results, final_episodes, force)
+    except ValueError as exc:
+        typer.secho(f"error: {exc}", err=True, fg="red")
+        raise typer.Exit(2) from None
+    typer.echo(f"{len(jobs)} runs: {len(done)} already in {results}/, {len(todo)} to run")
+    if dry_run:
+        for job in todo:
+            unit = "updates" if job.key.algorithm == "bc" else "steps"
+            typer.echo(f"run  {job.key.path(results)}  ({job.budget_steps:,} {unit})")
+        for job in done:
+            typer.echo(f"skip {job.key.path(results)}")
+        return
+    outcomes = _run(todo, opts, results, workers, parallel or max(1, workers),
+                    _command(tasks, algorithms, seeds, demos, ablation, budget_steps, budget_scale, bc_updates, preset,
+                             overrides, variants, final_episodes)) if todo else []
+    failed = [o for o in outcomes if o.path is None]
+    if write_page:
+        _write_page(results, None, out)
+    if failed:
+        typer.secho(f"{len(failed)} runs did not finish: " + "; ".join(o.error for o in failed), err=True, fg="red")
+        raise typer.Exit(1)
+
+
+def _run(todo, opts, results: Path, workers: int, parallel: int, command: str):  # noqa: ANN001, ANN202
+    """Record demos, start workers, run the jobs with a progress bar; returns their outcomes."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from backend.db.engine import check_database, get_engine
     from worker.bench import reproduce as rp
+    from worker.bench.summary import code_version
 
-    opts = rp.ReproduceOptions(tasks=_names(tasks), algorithms=_names(algorithms), seeds=_ints(seeds), demos=demos,
-                               ablation=_ints(ablation), budget_steps=budget_steps, bc_updates=bc_updates,
-                               preset=preset, overrides=json.loads(overrides), workers=workers)
     check_database(get_engine())
-    started = time.monotonic()
+    code_version()  # the commit of the tree the runs are queued from
     logs = rp.log_dir()
-    demo_stats = rp.record_demos(opts, logs, typer.echo)
-    procs = rp.start_workers(opts.workers, logs)
+    rp.record_demos(todo, opts, logs, typer.echo)
+    procs = rp.start_workers(workers, logs)
     try:
-        queued = rp.queue_runs(opts)
-        typer.echo(f"queued {len(queued)} runs on {opts.workers or 'the running'} worker(s)")
-        with Progress(TextColumn("runs {task.fields[done]}/{task.total}"), BarColumn(), TimeElapsedColumn()) as bar:
-            handle = bar.add_task("runs", total=len(queued), done=0)
-            rp.wait_for_runs([r for r, _ in queued],
-                             lambda done, total, _p: bar.update(handle, completed=done, done=done))
+        with Progress(TextColumn("runs {task.fields[done]}/{task.total:.0f}"), BarColumn(),
+                      TimeElapsedColumn()) as bar:
+            handle = bar.add_task("runs", total=len(todo), done=0)
+
+            class Events:
+                def event(self, job, message: str) -> None:  # noqa: ANN001
+                    bar.console.print(f"{job.key.task} {job.key.label} seed {job.key.seed}"
+                                      + (f" {job.key.n_demos} demos" if job.key.role == "ablation" else "")
+                                      + f": {message}")
+
+                def progress(self, finished: int, total: int, active: float) -> None:
+                    bar.update(handle, completed=finished + active, done=finished)
+
+            return rp.run_jobs(todo, root=results, final_episodes=opts.final_episodes, parallel=parallel,
+                               command=command, events=Events())
+    except KeyboardInterrupt:
+        typer.secho("interrupted: written files stay; the same command resumes (queued runs are picked up again)",
+                    err=True, fg="yellow")
+        raise typer.Exit(130) from None
     finally:
         for proc in procs:
             rp.stop_process(proc)
-    records = rp.collect(queued, opts)
-    elapsed = time.monotonic() - started
-    failed = [r for r in records if r.status != "succeeded"]
-    setup = "\n".join([
-        f"- Command: `dexlab bench reproduce --tasks {tasks} --algorithms {algorithms} --seeds {seeds} "
-        f"--demos {demos} --ablation '{ablation}' --budget-steps {budget_steps} --bc-updates {bc_updates} "
-        f"--preset {preset} --workers {workers}" + (f" --set '{overrides}'" if overrides != "{}" else "") + "`",
-        f"- Machine: {platform.processor() or platform.machine()}, {_cpu_count()} cores, no GPU; "
-        f"{opts.workers} worker processes.",
-        f"- Budget: {budget_steps:,} environment steps per RL run, {bc_updates:,} updates per BC run, "
-        f"preset `{preset}`; seeds {seeds}. Total wall time {elapsed / 60:.1f} min.",
-        "- Demonstrations: recorded through the gateway by the simulated headset (`dexlab sim-headset --fast`), "
-        "complete and success-labelled episodes only: " + ", ".join(
-            f"{t}: {s['usable']} usable" for t, s in demo_stats.items()) + f"; {demos} used per run.",
-        f"- Runs: {len(records)}, failed or cancelled: {len(failed)}"
-        + (" (" + ", ".join(f"run {r.run_id} {r.algorithm} {r.status}" for r in failed) + ")" if failed else "")
-        + ".",
-    ])
-    _write_report(records, opts, setup, out)
-    typer.echo(f"finished in {elapsed / 60:.1f} min")
+
+
+def _command(tasks: str, algorithms: str, seeds: str, demos: int, ablation: str, budget_steps: int,
+             budget_scale: str, bc_updates: int, preset: str, overrides: str, variants: list[str],
+             final_episodes: int) -> str:
+    """The reproduce command line that determines a result file's content (not workers or paths)."""
+    args = ["--tasks", tasks, "--algorithms", algorithms, "--seeds", seeds, "--demos", str(demos), "--ablation",
+            ablation, "--budget-steps", str(budget_steps), "--budget-scale", budget_scale, "--bc-updates",
+            str(bc_updates), "--preset", preset, "--final-episodes", str(final_episodes)]
+    if overrides.strip() not in ("", "{}"):
+        args += ["--set", overrides]
+    for variant in variants:
+        args += ["--variant", variant]
+    return "dexlab bench reproduce " + shlex.join(args)
 
 
 @bench_app.command("report")
 def report(
-    tasks: str = typer.Option("bottle", "--tasks"),
-    algorithms: str = typer.Option("bc,ppo,sac,bc-sac,awac,cl-sac", "--algorithms"),
-    demos: int = typer.Option(15, "--demos"),
-    ablation: str = typer.Option("5,10,15,30,50", "--ablation"),
+    results: Path = typer.Option(Path("benchmarks/results"), "--results", help=RESULTS_HELP),
+    tasks: str = typer.Option("", "--tasks", help="Only these tasks (default: every task with result files)."),
     out: Path = typer.Option(Path("docs/results.md"), "--out"),
 ) -> None:
-    """Regenerate the results page from the reproduction runs already in the database."""
-    from backend.db.engine import check_database, get_engine
-    from worker.bench import reproduce as rp
-    from worker.bench.report import setup_section
+    """Rebuild the results page from the result files alone (no database); the discussion section is kept."""
+    _write_page(results, _names(tasks) or None, out)
 
-    check_database(get_engine())
-    opts = rp.ReproduceOptions(tasks=_names(tasks), algorithms=_names(algorithms), demos=demos,
-                               ablation=_ints(ablation))
-    records = rp.collect(rp.finished_runs(opts), opts)
-    if not records:
-        typer.secho("error: no finished reproduction runs in this database", err=True, fg="red")
+
+def _write_page(results: Path, tasks: list[str] | None, out: Path) -> None:
+    from worker.bench.report import write_report
+    from worker.bench.results import load_results
+
+    try:
+        runs = load_results(results, tasks)
+    except ValueError as exc:
+        typer.secho(f"error: {exc}", err=True, fg="red")
+        raise typer.Exit(2) from None
+    if not runs:
+        typer.secho(f"error: no result files under {results}/", err=True, fg="red")
         raise typer.Exit(1)
-    setup = setup_section(out.read_text()) if out.exists() else ""
-    _write_report(records, opts, setup or f"- Runs: {len(records)} (re-rendered by `dexlab bench report`).", out)
-
-
-def _write_report(records, opts, setup: str, out: Path) -> None:  # noqa: ANN001
-    """Write the results page and its learning-curve figure."""
-    from worker.bench.report import plot_curves, render
-
-    figure = out.parent / "results_curves.png"
-    plot_curves(records, opts.tasks, opts.algorithms, figure)
-    previous = out.read_text() if out.exists() else ""
-    out.write_text(render(records, tasks=opts.tasks, algorithms=opts.algorithms,
-                          demo_counts=opts.ablation if "bc" in opts.algorithms else [], setup=setup,
-                          figure=figure.name, previous=previous))
-    typer.echo(f"wrote {out} and {figure}")
-
-
-def _cpu_count() -> int:
-    import os
-
-    return os.cpu_count() or 0
+    figure = write_report(runs, out, results)
+    typer.echo(f"wrote {out} and {figure} from {len(runs)} result files")

@@ -1,23 +1,27 @@
-"""Reproduction report: statistics, tables beside the paper's numbers, censoring, and kept discussion."""
+"""The results page from result files alone: statistics, Tables III and IV, the ablation, curves, kept text."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+import pytest
+from typer.testing import CliRunner
 
-from worker.bench.report import DISCUSSION_MARK, RunRecord, plot_curves, render
-from worker.bench.stats import bootstrap_ci, iqm
+from tests.bench.factories import make_summary
+from worker.bench.curves import mean_curve, plot_curves
+from worker.bench.report import DISCUSSION_MARK, ablation_table, iqm_table, render, table_iii, table_iv
+from worker.bench.results import write_result
+from worker.bench.stats import bootstrap_ci, iqm, stratified_bootstrap_ci
 
 
-def _record(algo: str, seed: int, success: float, converged: bool = True, n_demos: int = 15) -> RunRecord:
-    curve = [{"step": s, "wall_s": s / 100, "success_rate": min(1.0, success * s / 300), "mean_reward": s}
-             for s in (100, 200, 300)]
-    return RunRecord(task="bottle", algorithm=algo, seed=seed, n_demos=n_demos, run_id=seed, status="succeeded",
-                     success_rate=success, mean_reward=1000 * success, std_reward=10.0, n_episodes=20,
-                     converged=converged, convergence_step=200 if converged else None,
-                     convergence_wall_s=120.0 if converged else None, convergence_evals=2 if converged else None,
-                     wall_s=300.0, eval_every=100, curve=curve, in_comparison=algo != "bc" or n_demos == 15)
+def _runs() -> list:
+    runs = [make_summary("cl-sac", s, 0.9, converged=True) for s in (42, 97)]
+    runs += [make_summary("cl-sac", 215, 0.2, curve=(0.5, 0.1, 0.2))]
+    runs += [make_summary("bc", s, 0.3, curve=(0.3,)) for s in (42, 97, 215)]
+    runs += [make_summary("bc", 42, 0.1, n_demos=5, role="ablation", curve=(0.1,))]
+    runs += [make_summary("sac", s, 0.0, n_demos=None, budget=1_500, curve=(0.0,)) for s in (42, 97)]
+    return runs
 
 
 def test_iqm_drops_the_outer_quartiles() -> None:
@@ -31,24 +35,88 @@ def test_bootstrap_interval_contains_the_estimate() -> None:
     assert low <= iqm(values) <= high and low >= 0.7 and high <= 0.9
 
 
-def test_render_shows_ours_beside_paper_and_counts_censored_runs(tmp_path: Path) -> None:
-    records = [_record("cl-sac", s, 0.9) for s in (42, 97)] + [_record("cl-sac", 215, 0.2, converged=False)]
-    records += [_record("bc", s, 0.3) for s in (42, 97, 215)] + [_record("bc", 42, 0.1, n_demos=5)]
-    previous = "old\n" + DISCUSSION_MARK + "\nOur notes stay.\n"
-    page = render(records, tasks=["bottle"], algorithms=["bc", "cl-sac"], demo_counts=[5, 15],
-                  setup="- setup", figure="curves.png", previous=previous)
-    assert "66.7% ± 33.0%" in page and "paper 95.7% ± 2.8%" in page
-    assert "(1/3 censored)" in page
-    assert "10.0% ± 0.0%<br>paper 8.2%" in page  # Table III, 5 demos
-    assert page.rstrip().endswith("Our notes stay.")
-    plot_curves(records, ["bottle"], ["bc", "cl-sac"], tmp_path / "curves.png")
+def test_stratified_bootstrap_keeps_each_task_in_every_resample() -> None:
+    easy, hard = [1.0, 1.0, 1.0, 1.0], [0.0, 0.0, 0.0, 0.0]
+    assert stratified_bootstrap_ci([easy, hard]) == (0.5, 0.5)  # pooled resampling would spread 0..1
+    low, high = bootstrap_ci(np.array(easy + hard))
+    assert low < 0.5 < high
+
+
+def test_table_iv_shows_ours_beside_the_paper_with_censoring_budget_and_pooled_successes() -> None:
+    table = table_iv(_runs(), "bottle")
+    assert table.splitlines()[0] == "| metric | BC | SAC | Ours (CL-SAC) |"
+    assert "66.7% ± 33.0%<br>paper 95.7% ± 2.8%" in table
+    assert "(1/3 censored)" in table
+    assert "| Budget per run | 300 updates | 1,500 steps | 300 steps |" in table
+    assert "100/150 (59–74%)" in table  # 45 + 45 + 10 of 150 episodes, Wilson interval
+    assert "| Lowest evaluation during training ± std | 30.0% ± 0.0% | 0.0% ± 0.0% | 36.7% ± 18.9% |" in table
+    assert "| Seeds | 42, 97, 215 | 42, 97 | 42, 97, 215 |" in table
+
+
+def test_table_iii_groups_bc_by_demo_count() -> None:
+    table = table_iii(_runs(), "bottle")
+    assert table is not None and table.splitlines()[0] == "| metric | 5 traj. | 15 traj. |"
+    assert "10.0% ± 0.0%<br>paper 8.2%" in table
+    assert "| Seeds | 1 | 3 |" in table
+    assert table_iii(_runs(), "drill") is None
+
+
+def test_ablation_table_appears_only_with_a_variant() -> None:
+    runs = _runs() + [make_summary("bc-sac", s, 0.5) for s in (42, 97)]
+    assert ablation_table(runs, "bottle") is None
+    runs += [make_summary("cl-sac", s, 0.6, variant="nocl", variant_overrides={"cl_weight": 0}) for s in (42, 97)]
+    table = ablation_table(runs, "bottle")
+    assert table is not None
+    rows = table.splitlines()[2:]
+    assert [row.split(" | ")[0] for row in rows] == ["| BC+SAC", "| Ours (CL-SAC)", "| cl-sac-nocl"]
+    assert '`{"cl_weight": 0}`' in rows[2] and "60.0% ± 0.0%" in rows[2]
+    assert "cl-sac-nocl" not in table_iv(runs, "bottle")  # variants stay out of Table IV
+
+
+def test_iqm_table_covers_every_task_and_the_stratified_total() -> None:
+    runs = _runs() + [make_summary("cl-sac", s, 0.5, task="drill") for s in (42, 97)]
+    table = iqm_table(runs, ["bottle", "drill"])
+    row = next(r for r in table.splitlines() if r.startswith("| Ours (CL-SAC)"))
+    assert row.startswith("| Ours (CL-SAC) | 5 | ")
+    assert "50.0% [50.0, 50.0]" in row  # drill column: both seeds at 50%
+
+
+def test_render_keeps_the_discussion_and_describes_the_setup_from_the_files() -> None:
+    previous = "old tables\n" + DISCUSSION_MARK + "\nOur notes stay.\n"
+    page = render(_runs(), root=Path("benchmarks/results"), figure="curves.png", previous=previous)
+    assert page.rstrip().endswith("Our notes stay.") and "old tables" not in page
+    assert "- Source: 9 result files under `benchmarks/results/` (bottle: 9)" in page
+    assert "Budget per run: BC 300 updates; SAC 1,500 steps; Ours (CL-SAC) 300 steps." in page
+    assert "## Table IV: bottle grasping" in page and "## Table III" in page
+    assert "## Contrastive ablation" not in page
+
+
+def test_curves_average_seeds_on_common_steps_and_plot(tmp_path: Path) -> None:
+    runs = [make_summary(seed=1, curve=(0.2, 0.4)), make_summary(seed=2, curve=(0.4, 0.8, 1.0))]
+    steps, mean, low, high = mean_curve(runs)
+    assert steps.tolist() == [100, 200] and mean.tolist() == pytest.approx([0.3, 0.6])
+    assert low.tolist() == [0.2, 0.4] and high.tolist() == [0.4, 0.8]
+    plot_curves(_runs(), ["bottle"], tmp_path / "curves.png")
     assert (tmp_path / "curves.png").stat().st_size > 1000
 
 
-def test_setup_section_is_kept_when_tables_are_regenerated() -> None:
-    from worker.bench.report import setup_section
+def test_report_command_rebuilds_the_page_from_files_without_a_database(tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    from backend.cli.main import app
+    from backend.config import get_settings
 
-    page = render([_record("sac", 1, 0.5)], tasks=["bottle"], algorithms=["sac"], demo_counts=[],
-                  setup="- Command: `dexlab bench reproduce ...`\n- Budget: 10,000 steps", figure="c.png")
-    assert setup_section(page) == "- Command: `dexlab bench reproduce ...`\n- Budget: 10,000 steps"
-    assert "Best evaluation during training" in page
+    monkeypatch.setenv("DEXLAB_DATABASE_URL", "postgresql+psycopg://nobody:x@127.0.0.1:9/none")
+    get_settings.cache_clear()
+    for run in _runs():
+        write_result(run, tmp_path / "results")
+    out = tmp_path / "docs" / "results.md"
+    out.parent.mkdir()
+    out.write_text("stale\n" + DISCUSSION_MARK + "\nKept.\n")
+    result = CliRunner().invoke(app, ["bench", "report", "--results", str(tmp_path / "results"), "--out", str(out)])
+    get_settings.cache_clear()
+    assert result.exit_code == 0, result.output
+    page = out.read_text()
+    assert "| metric | BC | SAC | Ours (CL-SAC) |" in page and page.rstrip().endswith("Kept.")
+    assert (out.parent / "results_curves.png").exists()
+    empty = CliRunner().invoke(app, ["bench", "report", "--results", str(tmp_path / "none"), "--out", str(out)])
+    assert empty.exit_code == 1 and "no result files" in empty.output

@@ -1,200 +1,264 @@
-"""Render reproduction records as docs/results.md tables and a Fig. 6-style learning-curve PNG."""
+"""Render docs/results.md from result files alone: Tables III and IV, IQM, the contrastive ablation, setup."""
 
 from __future__ import annotations
 
+import json
 from collections import defaultdict
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
 
 from worker.bench.paper import ALGORITHM_LABELS, TABLE_III, TABLE_IV
-from worker.bench.stats import bootstrap_ci, iqm
+from worker.bench.results import RunSummary
+from worker.bench.stats import bootstrap_ci, iqm, stratified_bootstrap_ci
+from worker.learn.evaluation import wilson_interval
 
 DISCUSSION_MARK = "<!-- discussion: text below this line is kept when the file is regenerated -->"
+TASK_ORDER = ("bottle", "ball", "drill")
+ALGORITHM_ORDER = ("bc", "ppo", "sac", "bc-sac", "awac", "cl-sac")
+TASK_TITLES = {"bottle": "bottle grasping", "ball": "deformable ball grasping", "drill": "drill grasping"}
 
 
-@dataclass
-class RunRecord:
-    """One finished run of the reproduction, as read back from the database."""
-
-    task: str
-    algorithm: str
-    seed: int
-    n_demos: int
-    run_id: int
-    status: str
-    success_rate: float
-    mean_reward: float
-    std_reward: float
-    n_episodes: int
-    converged: bool
-    convergence_step: int | None
-    convergence_wall_s: float | None
-    convergence_evals: int | None
-    wall_s: float
-    eval_every: int
-    curve: list[dict] = field(default_factory=list)
-    in_comparison: bool = True
-    """False for BC ablation runs whose demo count differs from the main comparison's."""
+def label(run: RunSummary) -> str:
+    """The algorithm, or algorithm-variant, of a run."""
+    return run.key.label
 
 
-def _mean_std(values: list[float]) -> tuple[float, float]:
-    arr = np.asarray(values, dtype=float)
-    return (float(arr.mean()), float(arr.std())) if arr.size else (float("nan"), float("nan"))
+def display(name: str) -> str:
+    """The paper's name of an algorithm label (variants keep their label)."""
+    return ALGORITHM_LABELS.get(name, name)
 
 
-def _fmt(mean: float, std: float, pct: bool = False) -> str:
-    if np.isnan(mean):
+def _ordered(names: Iterable[str], order: tuple[str, ...]) -> list[str]:
+    names = set(names)
+    return [n for n in order if n in names] + sorted(names - set(order))
+
+
+def tasks_of(runs: list[RunSummary]) -> list[str]:
+    """Tasks present, in the paper's order."""
+    return _ordered((r.task for r in runs), TASK_ORDER)
+
+
+def comparison(runs: list[RunSummary], task: str, variants: bool = False) -> dict[str, list[RunSummary]]:
+    """Comparison runs of `task` by label (variants only when asked), in the paper's order, seeds sorted."""
+    groups: dict[str, list[RunSummary]] = defaultdict(list)
+    for r in sorted(runs, key=lambda r: r.seed):
+        if r.task == task and r.role == "comparison" and (variants or r.variant is None):
+            groups[label(r)].append(r)
+    return {name: groups[name] for name in _ordered(groups, ALGORITHM_ORDER)}
+
+
+def _mean_std(values: list[float], pct: bool = False) -> str:
+    if not values:
         return "–"
+    mean, std = float(np.mean(values)), float(np.std(values))
     return f"{100 * mean:.1f}% ± {100 * std:.1f}%" if pct else f"{mean:.1f} ± {std:.1f}"
 
 
-def _convergence_cell(records: list[RunRecord]) -> tuple[str, str]:
-    done = [r for r in records if r.converged]
-    censored = len(records) - len(done)
-    note = f" ({censored}/{len(records)} censored)" if censored else ""
+def _iqm_cell(values: list[float]) -> str:
+    if not values:
+        return "–"
+    low, high = bootstrap_ci(np.array(values))
+    return f"{100 * iqm(np.array(values)):.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
+
+
+def _pooled(runs: list[RunSummary]) -> str:
+    k, n = sum(r.final.successes for r in runs), sum(r.final.n_episodes for r in runs)
+    low, high = wilson_interval(k, n)
+    return f"{k}/{n} ({100 * low:.0f}–{100 * high:.0f}%)" if n else "–"
+
+
+def _curve_extreme(runs: list[RunSummary], pick: Callable[[list[float]], float]) -> str:
+    return _mean_std([pick([p.success_rate for p in r.evaluations]) for r in runs if r.evaluations], pct=True)
+
+
+def _budget(runs: list[RunSummary]) -> str:
+    unit = "updates" if runs and runs[0].algorithm == "bc" else "steps"
+    return " / ".join(f"{b:,} {unit}" for b in sorted({r.budget_steps for r in runs})) or "–"
+
+
+def _convergence(runs: list[RunSummary]) -> tuple[str, str]:
+    done = [r.convergence for r in runs if r.convergence.converged]
+    censored = len(runs) - len(done)
+    note = f" ({censored}/{len(runs)} censored)" if censored else ""
     if not done:
         return f"never{note}", f"never{note}"
-    evals = np.median([r.convergence_evals for r in done])
-    steps = np.median([r.convergence_step for r in done])
-    minutes = np.median([r.convergence_wall_s for r in done]) / 60
+    evals = np.median([c.evaluations or 0 for c in done])
+    steps = np.median([c.step or 0 for c in done])
+    minutes = np.median([c.wall_s or 0.0 for c in done]) / 60
     return f"{evals:.0f} evals = {steps:,.0f} steps{note}", f"{minutes:.1f}{note}"
 
 
-def table_iv(records: list[RunRecord], task: str, algorithms: list[str]) -> str:
-    """Table IV for one task: our value and the paper's in each cell."""
-    by_algo = defaultdict(list)
-    for r in records:
-        if r.task == task and r.in_comparison:
-            by_algo[r.algorithm].append(r)
-    header = "| metric | " + " | ".join(ALGORITHM_LABELS.get(a, a) for a in algorithms) + " |"
-    rows = [header, "|---|" + "---|" * len(algorithms)]
+def table_iv(runs: list[RunSummary], task: str) -> str:
+    """Table IV for one task: our value, then the paper's, in each cell."""
+    groups = comparison(runs, task)
     paper = TABLE_IV.get(task, {})
-    cells = {"reward": [], "success": [], "best": [], "iters": [], "time": [], "seeds": []}
-    for algo in algorithms:
-        runs = by_algo.get(algo, [])
-        p = paper.get(algo)
-        reward = _fmt(*_mean_std([r.mean_reward for r in runs]))
-        success = _fmt(*_mean_std([r.success_rate for r in runs]), pct=True)
-        if algo == "bc":
-            iters, minutes = "N/A", f"{np.median([r.wall_s for r in runs]) / 60:.1f}" if runs else "–"
+    rows: dict[str, list[str]] = defaultdict(list)
+    for name, group in groups.items():
+        p = paper.get(name)
+        rows["Budget per run"].append(_budget(group))
+        reward, success = _mean_std([r.final.mean_reward for r in group]), _mean_std(
+            [r.final.success_rate for r in group], pct=True)
+        rows["Mean reward ± std over seeds"].append(f"{reward}<br>paper {p[0]:.1f} ± {p[1]:.1f}" if p else reward)
+        rows["Success rate ± std over seeds"].append(f"{success}<br>paper {p[2]:.1f}% ± {p[3]:.1f}%" if p else success)
+        rows["IQM success [95% bootstrap CI]"].append(_iqm_cell([r.final.success_rate for r in group]))
+        rows["Final-evaluation successes, pooled (Wilson 95%)"].append(_pooled(group))
+        rows["Best evaluation during training ± std"].append(_curve_extreme(group, max))
+        rows["Lowest evaluation during training ± std"].append(_curve_extreme(group, min))
+        if name == "bc":
+            iters, minutes = "N/A", f"{np.median([r.wall_s for r in group]) / 60:.1f}"
         else:
-            iters, minutes = _convergence_cell(runs) if runs else ("–", "–")
-        cells["reward"].append(f"{reward}<br>paper {p[0]:.1f} ± {p[1]:.1f}" if p else reward)
-        cells["success"].append(f"{success}<br>paper {p[2]:.1f}% ± {p[3]:.1f}%" if p else success)
-        cells["best"].append(_fmt(*_mean_std([max((c["success_rate"] for c in r.curve), default=r.success_rate)
-                                               for r in runs]), pct=True))
-        cells["iters"].append(f"{iters}<br>paper {p[4] if p and p[4] else 'N/A'}")
-        cells["time"].append(f"{minutes}<br>paper {p[5]:g}" if p else minutes)
-        cells["seeds"].append(str(len(runs)))
-    labels = {"reward": "Mean reward ± std over seeds", "success": "Success rate ± std over seeds",
-              "best": "Best evaluation during training ± std (not in the paper)",
-              "iters": "Iterations until convergence (median)", "time": "Time until convergence (min)",
-              "seeds": "Seeds"}
-    for key, label in labels.items():
-        rows.append(f"| {label} | " + " | ".join(cells[key]) + " |")
-    return "\n".join(rows)
+            iters, minutes = _convergence(group)
+        rows["Iterations until convergence (median)"].append(f"{iters}<br>paper {p[4] if p and p[4] else 'N/A'}")
+        rows["Time until convergence (min)"].append(f"{minutes}<br>paper {p[5]:g}" if p else minutes)
+        rows["Training wall time per run (median, min)"].append(f"{np.median([r.wall_s for r in group]) / 60:.1f}")
+        rows["Seeds"].append(", ".join(str(r.seed) for r in group))
+    header = ["| metric | " + " | ".join(display(n) for n in groups) + " |", "|---|" + "---|" * len(groups)]
+    return "\n".join(header + [f"| {key} | " + " | ".join(cells) + " |" for key, cells in rows.items()])
 
 
-def table_iii(records: list[RunRecord], task: str, demo_counts: list[int]) -> str:
-    """Table III for one task: BC over numbers of demonstrations."""
-    rows = ["| metric | " + " | ".join(f"{n} traj." for n in demo_counts) + " |",
-            "|---|" + "---|" * len(demo_counts)]
+def table_iii(runs: list[RunSummary], task: str) -> str | None:
+    """Table III for one task: BC over numbers of demonstrations (None without BC runs)."""
+    by_demos: dict[int, list[RunSummary]] = defaultdict(list)
+    for r in runs:
+        if r.task == task and r.algorithm == "bc" and r.variant is None and r.n_demos:
+            by_demos[r.n_demos].append(r)
+    if not by_demos:
+        return None
+    counts = sorted(by_demos)
     paper = TABLE_III.get(task, {})
-    reward_cells, success_cells = [], []
-    for n in demo_counts:
-        runs = [r for r in records if r.task == task and r.algorithm == "bc" and r.n_demos == n]
-        p = paper.get(n)
-        reward = _fmt(*_mean_std([r.mean_reward for r in runs]))
-        success = _fmt(*_mean_std([r.success_rate for r in runs]), pct=True)
-        reward_cells.append(f"{reward}<br>paper {p[0]:.1f} ± {p[1]:.1f}" if p else reward)
-        success_cells.append(f"{success}<br>paper {p[2]:.1f}% ± {p[3]:.1f}%" if p else success)
-    rows.append("| Mean reward ± std | " + " | ".join(reward_cells) + " |")
-    rows.append("| Success rate ± std | " + " | ".join(success_cells) + " |")
+    reward, success, seeds = [], [], []
+    for n in counts:
+        group, p = by_demos[n], paper.get(n)
+        cell_r, cell_s = _mean_std([r.final.mean_reward for r in group]), _mean_std(
+            [r.final.success_rate for r in group], pct=True)
+        reward.append(f"{cell_r}<br>paper {p[0]:.1f} ± {p[1]:.1f}" if p else cell_r)
+        success.append(f"{cell_s}<br>paper {p[2]:.1f}% ± {p[3]:.1f}%" if p else cell_s)
+        seeds.append(str(len(group)))
+    return "\n".join(["| metric | " + " | ".join(f"{n} traj." for n in counts) + " |",
+                      "|---|" + "---|" * len(counts),
+                      "| Mean reward ± std | " + " | ".join(reward) + " |",
+                      "| Success rate ± std | " + " | ".join(success) + " |",
+                      "| Seeds | " + " | ".join(seeds) + " |"])
+
+
+def iqm_table(runs: list[RunSummary], tasks: list[str]) -> str:
+    """IQM of final success per task and over all tasks (stratified bootstrap over tasks), every label."""
+    per_task = {task: comparison(runs, task, variants=True) for task in tasks}
+    names = _ordered({n for groups in per_task.values() for n in groups}, ALGORITHM_ORDER)
+    rows = ["| algorithm | runs | " + " | ".join(tasks) + " | all tasks |", "|---|---|" + "---|" * (len(tasks) + 1)]
+    for name in names:
+        strata = [[r.final.success_rate for r in per_task[t].get(name, [])] for t in tasks]
+        pooled = [v for s in strata for v in s]
+        low, high = stratified_bootstrap_ci(strata)
+        total = f"{100 * iqm(np.array(pooled)):.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
+        rows.append(f"| {display(name)} | {len(pooled)} | " + " | ".join(_iqm_cell(s) for s in strata)
+                    + f" | {total} |")
     return "\n".join(rows)
 
 
-def iqm_table(records: list[RunRecord], tasks: list[str], algorithms: list[str]) -> str:
-    """Interquartile mean of final success over seeds (x tasks), with a bootstrap 95 % interval."""
-    rows = ["| algorithm | runs | IQM success | 95% bootstrap CI |", "|---|---|---|---|"]
-    for algo in algorithms:
-        values = [r.success_rate for r in records if r.algorithm == algo and r.task in tasks and r.in_comparison]
-        if not values:
-            continue
-        low, high = bootstrap_ci(np.array(values))
-        rows.append(f"| {ALGORITHM_LABELS.get(algo, algo)} | {len(values)} | {100 * iqm(np.array(values)):.1f}% "
-                    f"| [{100 * low:.1f}%, {100 * high:.1f}%] |")
+def ablation_table(runs: list[RunSummary], task: str) -> str | None:
+    """The contrastive ablation of one task: BC+SAC, CL-SAC and every named variant (None without variants)."""
+    groups = comparison(runs, task, variants=True)
+    names = [n for n in ("bc-sac", "cl-sac") if n in groups] + [n for n in groups if groups[n][0].variant]
+    if not any(groups[n][0].variant for n in names):
+        return None
+    rows = ["| run | differs from its algorithm by | seeds | final success ± std | IQM [95% CI] | pooled (Wilson) "
+            "| best eval | lowest eval |", "|---|---|---|---|---|---|---|---|"]
+    for name in names:
+        group = groups[name]
+        change = f"`{json.dumps(group[0].variant_overrides, sort_keys=True)}`" if group[0].variant else "–"
+        rates = [r.final.success_rate for r in group]
+        rows.append(f"| {display(name)} | {change} | {len(group)} | {_mean_std(rates, pct=True)} | {_iqm_cell(rates)} "
+                    f"| {_pooled(group)} | {_curve_extreme(group, max)} | {_curve_extreme(group, min)} |")
     return "\n".join(rows)
 
 
-def plot_curves(records: list[RunRecord], tasks: list[str], algorithms: list[str], out: Path) -> None:
-    """Fig. 6-style: evaluation success rate over env steps, mean over seeds with a min-max band."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(tasks), figsize=(5.5 * len(tasks), 3.8), squeeze=False)
-    for ax, task in zip(axes[0], tasks, strict=True):
-        for algo in algorithms:
-            curves = [r.curve for r in records if r.task == task and r.algorithm == algo and r.curve
-                      and r.in_comparison]
-            if not curves or algo == "bc":
-                continue
-            length = min(len(c) for c in curves)
-            if not length:
-                continue
-            steps = np.array([point["step"] for point in curves[0][:length]])
-            values = np.array([[point["success_rate"] for point in c[:length]] for c in curves])
-            ax.plot(steps, values.mean(axis=0), label=ALGORITHM_LABELS.get(algo, algo))
-            ax.fill_between(steps, values.min(axis=0), values.max(axis=0), alpha=0.15)
-        bc = [r.success_rate for r in records if r.task == task and r.algorithm == "bc" and r.in_comparison]
-        if bc:
-            ax.axhline(float(np.mean(bc)), color="gray", linestyle="--", label="BC")
-        ax.set_title(f"{task} grasping")
-        ax.set_xlabel("environment steps")
-        ax.set_ylabel("evaluation success rate")
-        ax.set_ylim(-0.02, 1.02)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-
-
-def setup_section(page: str) -> str:
-    """The Setup section of an existing results page (kept when only the tables are regenerated)."""
-    if "## Setup\n\n" not in page:
-        return ""
-    return page.split("## Setup\n\n", 1)[1].split("\n\n## ", 1)[0]
+def setup_section(runs: list[RunSummary], root: Path) -> str:
+    """Where the numbers come from: files, commands, budgets, evaluation, code and machines."""
+    per_task = ", ".join(f"{t}: {sum(r.task == t for r in runs)}" for t in tasks_of(runs))
+    budgets = []
+    for name in _ordered({label(r) for r in runs}, ALGORITHM_ORDER):
+        group = [r for r in runs if label(r) == name and r.role == "comparison"]
+        if group:
+            budgets.append(f"{display(name)} {_budget(group)}")
+    configs = [r.config for r in runs]
+    periodic = sorted({(int(c.get("eval_every", 0)), int(c.get("eval_episodes", 0))) for c in configs})
+    commits = sorted({(r.code.commit[:10], r.code.dirty) for r in runs})
+    machines = sorted({f"{r.machine.processor}, {r.machine.cores} cores" for r in runs})
+    finished = sorted(r.finished_at for r in runs if r.finished_at)
+    wall = [r.wall_s for r in runs]
+    lines = [
+        f"- Source: {len(runs)} result files under `{root}/` ({per_task}); this page is rebuilt from them alone "
+        "by `dexlab bench report`, and `dexlab bench reproduce` adds the runs that are missing.",
+        *(f"- Command: `{c}`" for c in sorted({r.command for r in runs})),
+        f"- Preset: {', '.join(sorted({f'`{r.preset}`' for r in runs}))}; seeds "
+        f"{', '.join(str(s) for s in sorted({r.seed for r in runs}))}.",
+        "- Budget per run: " + "; ".join(budgets) + ".",
+        f"- Final evaluation: {' / '.join(str(n) for n in sorted({r.final_episodes for r in runs}))} seeded episodes "
+        "of the deterministic exported policy, as its own job; during training: "
+        + ", ".join(f"every {e:,} steps over {n} episodes" for e, n in periodic) + ".",
+        "- Demonstrations: datasets " + ", ".join(sorted({f"`{r.dataset}`" for r in runs if r.dataset}))
+        + " (recorded through the gateway by the simulated headset where they held too few); complete, "
+        "success-labelled episodes only.",
+        "- Code: " + ", ".join(f"`{c}`" + (" with uncommitted changes" if d else "") for c, d in commits)
+        + "; machines: " + "; ".join(machines) + ".",
+        f"- Written {finished[0][:10] if finished else '?'} to {finished[-1][:10] if finished else '?'}; training "
+        f"wall time {sum(wall) / 3600:.1f} h in all, median {np.median(wall) / 60:.1f} min per run.",
+    ]
+    return "\n".join(lines)
 
 
-def render(records: list[RunRecord], *, tasks: list[str], algorithms: list[str], demo_counts: list[int],
-           setup: str, figure: str, previous: str = "") -> str:
+def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "") -> str:
     """The whole results page; text after DISCUSSION_MARK in `previous` is carried over."""
+    tasks = tasks_of(runs)
     parts = ["# Reproduction of the paper's Tables III and IV", "",
-             "Generated by `dexlab bench reproduce` from runs in dexlab's own database; each cell shows ours, "
-             "then the paper's figure. Definitions are at the end.", "", "## Setup", "", setup, ""]
+             f"Generated by `dexlab bench report` from the committed result files in `{root}/` (one JSON file per "
+             "run). Each cell shows ours, then the paper's figure; definitions are at the end.", "", "## Setup", "",
+             setup_section(runs, root), ""]
     for task in tasks:
-        parts += [f"## Table IV: {task} grasping", "", table_iv(records, task, algorithms), ""]
-    if demo_counts:
-        for task in tasks:
-            parts += [f"## Table III: BC over numbers of demonstrations, {task} grasping", "",
-                      table_iii(records, task, demo_counts), ""]
-    parts += ["## Aggregate over seeds (interquartile mean, stratified bootstrap)", "",
-              iqm_table(records, tasks, algorithms), "", "## Learning curves (Fig. 6)", "",
-              f"![learning curves]({figure})", "", "## Definitions", "",
-              "- **Success rate**: fraction of deterministic-policy evaluation episodes (seeded, fixed per run) in "
-              "which the task's success event fired; the ± is the standard deviation over training seeds.",
+        parts += [f"## Table IV: {TASK_TITLES.get(task, task)}", "", table_iv(runs, task), ""]
+    for task in tasks:
+        table = table_iii(runs, task)
+        if table:
+            parts += [f"## Table III: BC over numbers of demonstrations, {TASK_TITLES.get(task, task)}", "", table, ""]
+    ablations = [(task, ablation_table(runs, task)) for task in tasks]
+    if any(table for _, table in ablations):
+        parts += ["## Contrastive ablation", "",
+                  "CL-SAC against BC+SAC and the named variants, same seeds and budget; a variant's overrides are "
+                  "applied on top of its algorithm's config.", ""]
+        for task, table in ablations:
+            if table:
+                parts += [f"### {TASK_TITLES.get(task, task)}", "", table, ""]
+    parts += ["## Aggregate over seeds and tasks (interquartile mean, stratified bootstrap)", "",
+              iqm_table(runs, tasks), "", "## Learning curves (Fig. 6)", "", f"![learning curves]({figure})", "",
+              "## Definitions", "",
+              "- **Success rate**: fraction of the final evaluation's deterministic-policy episodes (seeded, fixed "
+              "per run) in which the task's success event fired; the ± is the standard deviation over seeds. "
+              "**Pooled**: all seeds' final-evaluation episodes together, with the 95% Wilson interval.",
+              "- **Best / lowest evaluation during training**: the highest and lowest success of the periodic "
+              "evaluations (fewer episodes than the final one), averaged over seeds; a lowest far below BC is a "
+              "collapse.",
               "- **Iteration**: one evaluation interval (`eval_every` environment steps). **Convergence**: the first "
               "evaluation at which success reaches θ (`convergence_threshold`, 0.8 by default) and stays at or above "
               "it for 3 consecutive evaluations. Runs that never converge are reported as *censored*, never dropped; "
               "the median is over the converged seeds.",
-              "- **Time until convergence**: wall-clock minutes of the run up to that evaluation on this machine "
-              "(BC: total training time).",
-              "- **IQM**: mean of the middle 50 % of per-run final success rates; interval from 2,000 bootstrap "
-              "resamples of the runs.", "", DISCUSSION_MARK]
+              "- **Time until convergence**: wall-clock minutes of the run up to that evaluation on the machine that "
+              "trained it (BC: total training time).",
+              "- **IQM**: mean of the middle 50 % of per-run final success rates; 95% interval from 2,000 bootstrap "
+              "resamples of the runs, resampled within each task (stratified) for the all-tasks column.", "",
+              DISCUSSION_MARK]
     kept = previous.split(DISCUSSION_MARK, 1)[1].strip("\n") if DISCUSSION_MARK in previous else ""
     return "\n".join(parts) + ("\n" + kept + "\n" if kept else "\n")
+
+
+def write_report(runs: list[RunSummary], out: Path, root: Path) -> Path:
+    """Write the results page and its learning-curve figure beside it; returns the figure's path."""
+    from worker.bench.curves import plot_curves
+
+    figure = out.parent / "results_curves.png"
+    plot_curves(runs, tasks_of(runs), figure)
+    previous = out.read_text() if out.exists() else ""
+    out.write_text(render(runs, root=root, figure=figure.name, previous=previous))
+    return figure

@@ -1,8 +1,9 @@
-"""`dexlab bench reproduce`: record demos through the gateway, train every method as Celery jobs, report.
+"""`dexlab bench reproduce`: record demos through the gateway, train and evaluate every job on Celery workers.
 
 The comparison runs on dexlab itself: the simulated headset streams the scripted expert to a real
-gateway, which records the demonstrations; every (task, algorithm, seed) is a queued training run on
-real workers; the report reads runs, evaluations and curves back from the database.
+gateway, which records the demonstrations; every job of `worker.bench.plan` is a queued training run
+on real workers, then a queued final evaluation of the policy it exported; as each evaluation ends,
+its summary is written to the job's committed result file (`worker.bench.results`).
 """
 
 from __future__ import annotations
@@ -13,44 +14,24 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Protocol
 
 from sqlalchemy import func, select
+from sqlalchemy.orm import Session
 
 from backend.config import get_settings
 from backend.db.engine import get_sessionmaker, session_scope
-from backend.db.models import Dataset, Episode, EpisodeLabel, EpisodeStatus, Evaluation, Run, RunStatus, Scope
-from backend.runs_service import DEMO_ALGORITHMS, create_training_run
+from backend.db.models import Dataset, Episode, EpisodeLabel, EpisodeStatus, Policy, Run, RunStatus, Scope
+from backend.runs_service import create_run, create_training_run
 from backend.security import create_token
-from worker.bench.report import RunRecord
+from worker.bench.plan import Job, ReproduceOptions
+from worker.bench.results import RunSummary, canonical, write_result
+from worker.bench.summary import summarise
 from worker.jobs.dispatch import send_run
 
 DEXLAB = [sys.executable, "-m", "backend.cli"]
-
-
-@dataclass
-class ReproduceOptions:
-    """What to run; defaults are sized for a 2-core CPU (see docs/results.md for the budget used)."""
-
-    tasks: list[str] = field(default_factory=lambda: ["bottle"])
-    algorithms: list[str] = field(default_factory=lambda: ["bc", "ppo", "sac", "bc-sac", "awac", "cl-sac"])
-    seeds: list[int] = field(default_factory=lambda: [42, 97, 215])
-    demos: int = 15
-    ablation: list[int] = field(default_factory=lambda: [5, 10, 15, 30, 50])
-    budget_steps: int = 20_000
-    bc_updates: int = 3_000
-    preset: str = "fast"
-    overrides: dict[str, Any] = field(default_factory=dict)
-    dataset_prefix: str = "repro"
-    headset_rate: float = 60.0
-    workers: int = 2
-
-
-def dataset_name(opts: ReproduceOptions, task: str) -> str:
-    """The gateway-recorded dataset of one task."""
-    return f"{opts.dataset_prefix}-{task}"
 
 
 def usable_demos(dataset: str) -> int:
@@ -61,26 +42,29 @@ def usable_demos(dataset: str) -> int:
             Episode.label == EpisodeLabel.success.value)) or 0)
 
 
-def record_demos(opts: ReproduceOptions, log_dir: Path, say: Callable[[str], None]) -> dict[str, dict[str, int]]:
-    """Make sure each task's dataset holds enough successful gateway-recorded demos; returns counts."""
-    needed = max([opts.demos, *opts.ablation]) if "bc" in opts.algorithms else opts.demos
-    with session_scope() as session:
-        token = create_token(session, scope=Scope.write, name="bench-reproduce")[1]
-    gateway = None
+def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,
+                 say: Callable[[str], None]) -> dict[str, dict[str, int]]:
+    """Make sure each dataset `jobs` learn from holds enough successful gateway-recorded demos; returns counts."""
+    needed: dict[str, tuple[str, int]] = {}
+    for job in jobs:
+        if job.dataset is not None and job.key.n_demos:
+            have = needed.get(job.dataset, (job.key.task, 0))[1]
+            needed[job.dataset] = (job.key.task, max(have, job.key.n_demos))
+    gateway, token = None, None
     stats: dict[str, dict[str, int]] = {}
     try:
-        for task in opts.tasks:
-            name = dataset_name(opts, task)
-            have = usable_demos(name)
-            recorded = 0
-            while have < needed:
+        for name, (task, count) in needed.items():
+            have, recorded = usable_demos(name), 0
+            while have < count:
                 if gateway is None:
+                    with session_scope() as session:
+                        token = create_token(session, scope=Scope.write, name="bench-reproduce")[1]
                     gateway = _spawn(["gateway"], log_dir / "gateway.log")
                     time.sleep(3.0)
-                batch = needed - have + 2
+                batch = count - have + 2
                 say(f"recording {batch} demos of {task} through the gateway into {name!r}")
                 subprocess.run([*DEXLAB, "sim-headset", "--task", task, "--dataset", name, "--episodes",
-                                str(batch), "--rate", str(opts.headset_rate), "--fast", "--token", token,
+                                str(batch), "--rate", str(opts.headset_rate), "--fast", "--token", str(token),
                                 "--seed", str(1000 * (recorded + 1))], check=True)
                 recorded += batch
                 have = usable_demos(name)
@@ -91,76 +75,156 @@ def record_demos(opts: ReproduceOptions, log_dir: Path, say: Callable[[str], Non
     return stats
 
 
-def queue_runs(opts: ReproduceOptions) -> list[tuple[int, int]]:
-    """Queue the comparison and the BC ablation; returns (run id, demos used) pairs."""
-    jobs: list[tuple[str, str, int, int]] = []
-    for task in opts.tasks:
-        for algo in opts.algorithms:
-            for seed in opts.seeds:
-                jobs.append((task, algo, seed, opts.demos))
-        if "bc" in opts.algorithms:
-            for n in opts.ablation:
-                if n != opts.demos:
-                    jobs.extend((task, "bc", seed, n) for seed in opts.seeds)
-    queued = []
+@dataclass
+class Outcome:
+    """How one job ended: its result file written, or the run or its evaluation did not succeed."""
+
+    job: Job
+    path: Path | None = None
+    summary: RunSummary | None = None
+    error: str = ""
+
+
+@dataclass
+class _Slot:
+    job: Job
+    train_id: int
+    eval_id: int | None = None
+
+
+class Events(Protocol):
+    """What `run_jobs` tells its caller while it works."""
+
+    def event(self, job: Job, message: str) -> None: ...
+
+    def progress(self, finished: int, total: int, active: float) -> None: ...
+
+
+def eval_run_name(train_id: int, episodes: int) -> str:
+    """Name of the final-evaluation run of training run `train_id`."""
+    return f"repro-eval-{train_id}-n{episodes}"
+
+
+def adopt_training(session: Session, job: Job) -> Run | None:
+    """The newest queued, running or succeeded bench run of `job` with the same config (a resumed reproduce)."""
+    runs = session.scalars(select(Run).where(Run.name == job.run_name, Run.kind == "train", Run.created_by == "bench",
+                                             Run.status.in_(_LIVE)).order_by(Run.id.desc()))
+    return next((r for r in runs if canonical(r.config) == canonical(job.config)), None)
+
+
+def adopt_evaluation(session: Session, train_id: int, episodes: int) -> Run | None:
+    """The newest live final-evaluation run of `train_id`."""
+    return session.scalar(select(Run).where(Run.name == eval_run_name(train_id, episodes), Run.kind == "evaluate",
+                                            Run.status.in_(_LIVE)).order_by(Run.id.desc()).limit(1))
+
+
+_LIVE = (RunStatus.queued.value, RunStatus.running.value, RunStatus.succeeded.value)
+
+
+def queue_training(session: Session, job: Job) -> Run:
+    """Insert and send the training run of `job`."""
+    k = job.key
+    run = create_training_run(session, algorithm=k.algorithm, task=k.task, seed=k.seed,
+                              preset=job.config["preset"], dataset=job.dataset, budget_steps=job.budget_steps,
+                              overrides=job.overrides, name=job.run_name, created_by="bench")
+    send_run(run)
+    return run
+
+
+def queue_evaluation(session: Session, run: Run, episodes: int) -> Run:
+    """Insert and send the final evaluation of `run`'s exported policy over `episodes` episodes.
+
+    Its reset seeds start at the run's seed + 1,000,000, where the run's periodic evaluations start, so
+    the first episodes are those of the curve's last point.
+    """
+    policy = session.scalar(select(Policy).where(Policy.run_id == run.id).order_by(Policy.id.desc()).limit(1))
+    if policy is None:
+        raise ValueError(f"run {run.id} exported no policy")
+    ev = create_run(session, kind="evaluate", algorithm=run.algorithm, task=run.task, seed=run.seed + 1_000_000,
+                    config={"policy_id": policy.id, "n_episodes": episodes, "steps": episodes},
+                    name=eval_run_name(run.id, episodes), created_by="bench")
+    send_run(ev)
+    return ev
+
+
+def run_jobs(jobs: list[Job], *, root: Path, final_episodes: int, parallel: int, command: str, events: Events,
+             poll: float = 5.0) -> list[Outcome]:
+    """Train and evaluate every job, writing each result file as soon as its evaluation ends.
+
+    At most `parallel` jobs are queued at a time (plus runs adopted from an interrupted reproduce), so a
+    finished run's evaluation is next in line and an interruption leaves little in the queue.
+    """
+    todo, active, outcomes = list(jobs), [], []
     with get_sessionmaker()() as session:
-        for task, algo, seed, n in jobs:
-            uses_demos = algo in DEMO_ALGORITHMS
-            overrides = {**opts.overrides.get("all", {}), **opts.overrides.get(algo, {})}
-            if uses_demos:
-                overrides["max_demos"] = n
-            run = create_training_run(session, algorithm=algo, task=task, seed=seed, preset=opts.preset,
-                                      dataset=dataset_name(opts, task) if uses_demos else None,
-                                      budget_steps=opts.bc_updates if algo == "bc" else opts.budget_steps,
-                                      overrides=overrides, name=f"repro-{task}-{algo}-s{seed}-d{n}",
-                                      created_by="bench")
-            send_run(run)
-            queued.append((run.id, n))
-    return queued
-
-
-def wait_for_runs(run_ids: list[int], on_tick: Callable[[int, int, float], None], poll: float = 5.0) -> None:
-    """Block until every run finished; `on_tick(done, total, mean progress)` after each poll."""
-    while True:
+        for job in list(todo):
+            run = adopt_training(session, job)
+            if run is not None:
+                todo.remove(job)
+                ev = adopt_evaluation(session, run.id, final_episodes)
+                active.append(_Slot(job, run.id, ev.id if ev else None))
+                events.event(job, f"resuming run {run.id} ({run.status})")
+    while todo or active:
         with get_sessionmaker()() as session:
-            rows = session.execute(select(Run.status, Run.progress).where(Run.id.in_(run_ids))).all()
-        done = sum(RunStatus(s).finished for s, _ in rows)
-        on_tick(done, len(run_ids), sum(p for _, p in rows) / max(1, len(rows)))
-        if done == len(run_ids):
-            return
-        time.sleep(poll)
+            while todo and len(active) < parallel:
+                job = todo.pop(0)
+                try:
+                    active.append(_Slot(job, queue_training(session, job).id))
+                except ValueError as exc:  # e.g. its dataset vanished: this job fails, the others go on
+                    outcomes.append(_failed(job, f"not queued: {exc}", events))
+                    continue
+                events.event(job, f"queued run {active[-1].train_id}")
+            fraction = 0.0
+            for slot in list(active):
+                done = _advance(session, slot, final_episodes, root, command, events)
+                if done is not None:
+                    active.remove(slot)
+                    outcomes.append(done)
+                else:
+                    fraction += 1.0 if slot.eval_id else float(session.get(Run, slot.train_id).progress)
+        events.progress(len(outcomes), len(jobs), fraction)
+        if todo or active:
+            time.sleep(poll)
+    return outcomes
 
 
-def collect(queued: list[tuple[int, int]], opts: ReproduceOptions) -> list[RunRecord]:
-    """Read every run's final evaluation and curve back from the database."""
-    records = []
-    with get_sessionmaker()() as session:
-        for run_id, n in queued:
-            run = session.get(Run, run_id)
-            ev = session.scalar(select(Evaluation).where(Evaluation.run_id == run_id, Evaluation.kind == "final"))
-            wall = (run.finished_at - run.started_at).total_seconds() if run.finished_at and run.started_at else 0.0
-            conv = (ev.details or {}).get("convergence", {}) if ev else {}
-            records.append(RunRecord(
-                task=run.task, algorithm=run.algorithm, seed=run.seed, n_demos=n, run_id=run.id, status=run.status,
-                success_rate=ev.success_rate if ev else 0.0, mean_reward=ev.mean_reward if ev else 0.0,
-                std_reward=ev.std_reward if ev else 0.0, n_episodes=ev.n_episodes if ev else 0,
-                converged=bool(ev.converged) if ev else False, convergence_step=ev.convergence_step if ev else None,
-                convergence_wall_s=ev.convergence_wall_s if ev else None, convergence_evals=conv.get("evaluations"),
-                wall_s=wall, eval_every=int(run.config.get("eval_every", 0)),
-                curve=(ev.details or {}).get("evaluations", []) if ev else [],
-                in_comparison=run.algorithm != "bc" or n == opts.demos))
-    return records
+def _advance(session: Session, slot: _Slot, episodes: int, root: Path, command: str,
+             events: Events) -> Outcome | None:
+    """Move one job on (queue its evaluation, write its file); its Outcome once it is over."""
+    run = session.get(Run, slot.train_id)
+    session.refresh(run)
+    if slot.eval_id is None:
+        if run.status == RunStatus.succeeded.value:
+            try:
+                slot.eval_id = queue_evaluation(session, run, episodes).id
+            except ValueError as exc:
+                return _failed(slot.job, f"run {run.id}: {exc}", events)
+            events.event(slot.job, f"run {run.id} trained, evaluating over {episodes} episodes")
+        elif RunStatus(run.status).finished:
+            return _failed(slot.job, f"run {run.id} {run.status}: {_first_line(run.error)}", events)
+        return None
+    ev = session.get(Run, slot.eval_id)
+    session.refresh(ev)
+    if ev.status == RunStatus.succeeded.value:
+        try:
+            summary = summarise(session, slot.job, run, ev, final_episodes=episodes, command=command)
+        except ValueError as exc:
+            return _failed(slot.job, str(exc), events)
+        path = write_result(summary, root)
+        f = summary.final
+        events.event(slot.job, f"wrote {path}: {f.successes}/{f.n_episodes} successes")
+        return Outcome(slot.job, path, summary)
+    if RunStatus(ev.status).finished:
+        return _failed(slot.job, f"evaluation run {ev.id} {ev.status}: {_first_line(ev.error)}", events)
+    return None
 
 
-def finished_runs(opts: ReproduceOptions) -> list[tuple[int, int]]:
-    """(run id, demos used) of the reproduction runs already in the database, newest per name."""
-    newest: dict[str, tuple[int, int]] = {}
-    with get_sessionmaker()() as session:
-        for run in session.scalars(select(Run).where(Run.created_by == "bench", Run.name.like("repro-%"),
-                                                     Run.task.in_(opts.tasks)).order_by(Run.id)):
-            if run.algorithm in opts.algorithms and RunStatus(run.status).finished:
-                newest[run.name] = (run.id, int(run.config.get("max_demos") or opts.demos))
-    return sorted(newest.values())
+def _first_line(text: str | None) -> str:
+    return (text or "").splitlines()[0] if text else "no error recorded"
+
+
+def _failed(job: Job, error: str, events: Events) -> Outcome:
+    events.event(job, error)
+    return Outcome(job, error=error)
 
 
 def start_workers(count: int, log_dir: Path) -> list[subprocess.Popen[bytes]]:

@@ -1,0 +1,73 @@
+"""Result files: names, atomic versioned writes, validation on read, and what counts as a match."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tests.bench.factories import make_summary
+from worker.bench.results import load_results, matches, read_result, write_result
+
+
+def test_file_names_separate_comparison_variants_and_the_bc_ablation(tmp_path: Path) -> None:
+    assert make_summary("cl-sac", 42).key.path(tmp_path) == tmp_path / "bottle" / "cl-sac-42.json"
+    assert (make_summary("cl-sac", 7, variant="nocl").key.path(tmp_path)
+            == tmp_path / "bottle" / "cl-sac-nocl-7.json")
+    assert (make_summary("bc", 97, n_demos=5, role="ablation", task="drill").key.path(tmp_path)
+            == tmp_path / "drill" / "bc-5demos-97.json")
+
+
+def test_written_file_reads_back_equal_and_leaves_no_temporary(tmp_path: Path) -> None:
+    summary = make_summary("sac", 215, 0.4, n_demos=None)
+    path = write_result(summary, tmp_path)
+    assert read_result(path) == summary
+    assert [p.name for p in path.parent.iterdir()] == ["sac-215.json"]
+    assert path.stat().st_mode & 0o777 == 0o644
+    assert json.loads(path.read_text())["schema_version"] == 1
+
+
+def test_rewrite_replaces_the_file_whole(tmp_path: Path) -> None:
+    write_result(make_summary(success=0.2), tmp_path)
+    path = write_result(make_summary(success=0.8), tmp_path)
+    assert read_result(path).final.success_rate == 0.8
+
+
+def test_other_schema_version_is_refused_with_the_file_name(tmp_path: Path) -> None:
+    path = write_result(make_summary(), tmp_path)
+    path.write_text(path.read_text().replace('"schema_version": 1', '"schema_version": 2'))
+    with pytest.raises(ValueError, match=r"cl-sac-42.json: schema_version 2"):
+        load_results(tmp_path)
+
+
+def test_a_file_under_the_wrong_name_is_refused(tmp_path: Path) -> None:
+    path = write_result(make_summary(seed=42), tmp_path)
+    path.rename(path.with_name("cl-sac-43.json"))
+    with pytest.raises(ValueError, match="belongs in"):
+        load_results(tmp_path)
+
+
+def test_unknown_field_is_refused(tmp_path: Path) -> None:
+    path = write_result(make_summary(), tmp_path)
+    data = json.loads(path.read_text())
+    data["surprise"] = 1
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="surprise"):
+        read_result(path)
+
+
+def test_load_results_filters_tasks(tmp_path: Path) -> None:
+    write_result(make_summary(task="bottle"), tmp_path)
+    write_result(make_summary(task="drill"), tmp_path)
+    assert [r.task for r in load_results(tmp_path)] == ["bottle", "drill"]
+    assert [r.task for r in load_results(tmp_path, ["drill"])] == ["drill"]
+
+
+def test_match_needs_the_same_full_config_and_final_evaluation_size() -> None:
+    summary = make_summary()
+    config = json.loads(json.dumps(summary.config))
+    assert matches(summary, {**config, "hidden_sizes": (256, 256)}, 50)  # tuples and lists compare equal
+    assert not matches(summary, config, 20)
+    assert not matches(summary, {**config, "total_env_steps": 999}, 50)
+    assert not matches(summary, {**config, "actor_lr": 1e-4}, 50)  # e.g. a preset default changed in the code
