@@ -1,37 +1,71 @@
-"""Wire encodings: JSON text frames and msgpack binary frames carry the same messages."""
+"""Wire encodings: JSON text frames and msgpack binary frames carry the same messages.
+
+Both are decoded by msgspec straight into the protocol's Structs, strictly typed, in one C pass; a
+`hand_frame` then becomes `HandFrameData` (its arrays). Every decode failure is a `ProtocolError` with
+the documented code.
+"""
 
 from __future__ import annotations
 
 import json
+import re
 from typing import Any
 
 import msgpack
+import msgspec
 
 from gateway import hand_frames
 from gateway.errors import ProtocolError
 from gateway.hand_frames import HandFrameData
-from gateway.protocol import CLIENT_ADAPTER, ClientMessage, HandFrame
+from gateway.protocol import ClientMessage, HandFrame
+
+_MSGPACK = msgspec.msgpack.Decoder(ClientMessage)
+_JSON = msgspec.json.Decoder(ClientMessage)
+_AT = re.compile(r"^(?P<what>.*?)(?: - at `(?P<path>\$[^`]*)`)?$", re.S)
+_NOT_AN_OBJECT = "a message must be a JSON object / msgpack map"
 
 
 def decode(raw: str | bytes) -> ClientMessage | HandFrameData:
-    """Validate one frame: text is JSON (validated straight from the string), bytes are msgpack.
-
-    A `hand_frame` comes back as `HandFrameData` (its arrays), from the fast path when it has the plain
-    shape and from the pydantic model otherwise.
-    """
-    if isinstance(raw, str):
-        msg = CLIENT_ADAPTER.validate_json(raw)
-        return hand_frames.from_model(msg) if isinstance(msg, HandFrame) else msg
+    """Validate one frame: text is JSON, bytes are msgpack; a `hand_frame` comes back as its arrays."""
     try:
-        obj = msgpack.unpackb(raw, raw=False, strict_map_key=True)
-    except (ValueError, msgpack.UnpackException, TypeError) as exc:
-        raise ProtocolError("invalid_format", f"not valid msgpack: {exc}"[:200]) from None
-    if type(obj) is dict and obj.get("type") == "hand_frame":
-        fast = hand_frames.parse(obj)
-        if fast is not None:
-            return fast
-    msg = CLIENT_ADAPTER.validate_python(obj)
-    return hand_frames.from_model(msg) if isinstance(msg, HandFrame) else msg
+        msg = _JSON.decode(raw) if isinstance(raw, str) else _MSGPACK.decode(raw)
+    except msgspec.ValidationError as exc:
+        raise validation_error(str(exc), peek_seq(raw)) from None
+    except msgspec.DecodeError as exc:
+        msg = _lenient_json(raw, exc) if isinstance(raw, str) else None
+        if msg is None:
+            raise ProtocolError("invalid_format", f"not valid {'JSON' if isinstance(raw, str) else 'msgpack'}: "
+                                f"{exc}"[:200]) from None
+    return hand_frames.from_struct(msg) if type(msg) is HandFrame else msg
+
+
+def _lenient_json(raw: str, exc: msgspec.DecodeError) -> ClientMessage | None:
+    """JSON that only strict parsers refuse (the NaN and Infinity literals some encoders write), validated
+    with the same strict types, so that a NaN in a pose is reported as `non_finite`; None if not JSON."""
+    try:
+        obj = json.loads(raw)
+    except ValueError:
+        return None
+    try:
+        return msgspec.convert(obj, ClientMessage)
+    except msgspec.ValidationError as err:
+        raise validation_error(str(err), peek_seq(raw)) from None
+
+
+def validation_error(text: str, seq: int | None = None) -> ProtocolError:
+    """The documented error code of a msgspec validation message (`what - at `$.path``)."""
+    match = _AT.match(text)
+    what, path = match["what"], match["path"]
+    if path is None and what.startswith("Expected `object`"):
+        return ProtocolError("invalid_format", _NOT_AN_OBJECT, seq=seq)
+    if path is None and what == "Object missing required field `type`":
+        return ProtocolError("invalid_message", "message has no 'type' field", seq=seq)
+    if path == "$.type" and what.startswith("Invalid value"):
+        return ProtocolError("unknown_type", f"unknown message type {what.removeprefix('Invalid value ')}", seq=seq)
+    if what.startswith("Object missing required field"):
+        field = what.rsplit(" ", 1)[-1].strip("`")
+        return ProtocolError("missing_field", f"missing field {field!r} in {path or '$'}", seq=seq)
+    return ProtocolError("invalid_message", f"{path or '$'}: {what}"[:200], seq=seq)
 
 
 def encode(message: dict[str, Any], binary: bool) -> str | bytes:

@@ -1,15 +1,16 @@
-"""Teleop protocol v1: every message as one pydantic discriminated union, validated by one TypeAdapter.
+"""Teleop protocol v1: every message as a msgspec Struct; client messages are one tagged union.
 
-Client messages are validated with `CLIENT_ADAPTER` (built once at import); server messages are plain
-dicts built by `server_message`, documented by the `Server*` models (used for the JSON Schemas).
+Client messages are decoded straight from the wire bytes by `codec` with strict types (no coercion:
+`"12"` is not an int, `1` is not a bool, `8.0` is not an int; an int is a float), in one C pass.
+Server messages are plain dicts, documented by the server Structs below (used for the JSON Schemas).
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, NotRequired
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
-from typing_extensions import TypedDict
+import msgspec
+from msgspec import Meta, Struct
 
 PROTOCOL_VERSION = "1.0"
 PATH = "/v1/teleop"
@@ -24,113 +25,119 @@ QUAT_NORM_TOLERANCE = 0.01
 JointSetName = Literal["openxr26", "mrtk2", "xrhands", "webxr25", "arkit27"]
 FrameName = Literal["openxr", "unity"]
 Side = Literal["left", "right"]
+Int64 = Annotated[int, Meta(ge=0, le=2**63 - 1)]
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
 
 
-class _Msg(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Msg(Struct, forbid_unknown_fields=True, frozen=True, tag_field="type"):
+    """A client message: unknown fields are rejected; `type` is the tag."""
 
 
-class Pose(_Msg):
+class Pose(Struct, forbid_unknown_fields=True, frozen=True, gc=False):
     """A rigid transform: position (m) and unit quaternion (x, y, z, w)."""
 
-    p: tuple[float, float, float]
-    q: tuple[float, float, float, float]
+    p: Vec3
+    q: Quat
 
 
-class Joint(TypedDict):
-    """One tracked hand joint in the declared frame; `flags` are XrSpaceLocationFlags (default 15: all valid).
+class Joint(Struct, forbid_unknown_fields=True, frozen=True, gc=False):
+    """One tracked hand joint in the declared frame; `flags` are XrSpaceLocationFlags (default 15: all valid)."""
 
-    A TypedDict rather than a model: 52 joints per frame at 90 Hz x 50 headsets makes this the hot path.
-    """
-
-    __pydantic_config__ = ConfigDict(extra="forbid")  # type: ignore[misc]
-    p: tuple[float, float, float]
-    q: tuple[float, float, float, float]
-    r: NotRequired[float]
-    flags: NotRequired[Annotated[int, Field(ge=0, le=15)]]
+    p: Vec3
+    q: Quat
+    r: float = 0.0
+    flags: Annotated[int, Meta(ge=0, le=15)] = 15
 
 
-class Hand(TypedDict):
-    __pydantic_config__ = ConfigDict(extra="forbid")  # type: ignore[misc]
+class Hand(Struct, forbid_unknown_fields=True, frozen=True, gc=False):
     joints: list[Joint]
 
 
-class Hello(_Msg):
-    type: Literal["hello"]
+class Hello(_Msg, tag="hello"):
+    type: ClassVar[str] = "hello"
     protocol: str
-    device: str = Field(min_length=1, max_length=64)
+    device: Annotated[str, Meta(min_length=1, max_length=64)]
     joint_set: JointSetName
     frame: FrameName
-    rate_hz: float = Field(gt=0, le=1000)
+    rate_hz: Annotated[float, Meta(gt=0, le=1000)]
     token: str | None = None
 
 
-class Calibrate(_Msg):
-    type: Literal["calibrate"]
+class Calibrate(_Msg, tag="calibrate"):
+    type: ClassVar[str] = "calibrate"
     transform: Pose | None = None
     use_stored: bool = False
 
 
-class StartEpisode(_Msg):
-    type: Literal["start_episode"]
-    dataset: str = Field(min_length=1, max_length=128)
-    task: str = Field(min_length=1, max_length=32)
+class StartEpisode(_Msg, tag="start_episode"):
+    type: ClassVar[str] = "start_episode"
+    dataset: Annotated[str, Meta(min_length=1, max_length=128)]
+    task: Annotated[str, Meta(min_length=1, max_length=32)]
     notes: str = ""
     control: Literal["realtime", "lockstep", "none"] = "realtime"
-    frames_per_step: int = Field(default=1, ge=1, le=100)
-    seed: int | None = Field(default=None, ge=0, lt=2**31)
+    frames_per_step: Annotated[int, Meta(ge=1, le=100)] = 1
+    seed: Annotated[int, Meta(ge=0, le=2**31 - 1)] | None = None
 
 
-class HandFrame(_Msg):
-    type: Literal["hand_frame"]
-    seq: int = Field(ge=0, lt=2**63)
-    t_client_ns: int = Field(ge=0, lt=2**63)
+class HandFrame(_Msg, tag="hand_frame", gc=False):
+    type: ClassVar[str] = "hand_frame"
+    seq: Int64
+    t_client_ns: Int64
     hands: dict[Side, Hand]
     head: Pose | None = None
 
 
-class Clutch(_Msg):
-    type: Literal["clutch"]
+class Clutch(_Msg, tag="clutch"):
+    type: ClassVar[str] = "clutch"
     engaged: bool
 
 
-class Label(_Msg):
-    type: Literal["label"]
+class Label(_Msg, tag="label"):
+    type: ClassVar[str] = "label"
     label: Literal["success", "failure", "discard"]
     notes: str = ""
 
 
-class EndEpisode(_Msg):
-    type: Literal["end_episode"]
+class EndEpisode(_Msg, tag="end_episode"):
+    type: ClassVar[str] = "end_episode"
 
 
-class Ping(_Msg):
-    type: Literal["ping"]
+class Ping(_Msg, tag="ping"):
+    type: ClassVar[str] = "ping"
     t_client_ns: int | None = None
 
 
-ClientMessage = Annotated[Hello | Calibrate | StartEpisode | HandFrame | Clutch | Label | EndEpisode | Ping,
-                          Field(discriminator="type")]
-CLIENT_ADAPTER: TypeAdapter[ClientMessage] = TypeAdapter(ClientMessage)
+ClientMessage = Hello | Calibrate | StartEpisode | HandFrame | Clutch | Label | EndEpisode | Ping
 
 
 # -- server -> client (documentation models; the server sends plain dicts of the same shape) -------------
-class Welcome(_Msg):
-    type: Literal["welcome"]
+class _ServerMsg(Struct, tag_field="type"):
+    """A server message: clients must ignore unknown fields and unknown types."""
+
+
+class Welcome(_ServerMsg, tag="welcome"):
     protocol: str
     session_id: str
     server_time_ns: int
     limits: dict[str, float]
 
 
-class Ack(_Msg):
-    type: Literal["ack"]
+class Ack(_ServerMsg, tag="ack"):
     last_seq: int
     t_server_ns: int
 
 
-class EpisodeStarted(_Msg):
-    type: Literal["episode_started"]
+class FramesDropped(_ServerMsg, tag="frames_dropped"):
+    """Flow control: frames `first_seq`..`last_seq` that arrived were `count` frames too old to keep."""
+
+    first_seq: int
+    last_seq: int
+    count: int
+    max_age_s: float
+
+
+class EpisodeStarted(_ServerMsg, tag="episode_started"):
     dataset: str
     task: str
     seed: int
@@ -138,8 +145,7 @@ class EpisodeStarted(_Msg):
     control_hz: float
 
 
-class RobotState(_Msg):
-    type: Literal["robot_state"]
+class RobotState(_ServerMsg, tag="robot_state"):
     step: int
     t_server_ns: int
     arm_q: list[float]
@@ -153,8 +159,7 @@ class RobotState(_Msg):
     done: bool
 
 
-class EpisodeSaved(_Msg):
-    type: Literal["episode_saved"]
+class EpisodeSaved(_ServerMsg, tag="episode_saved"):
     episode_id: int
     steps: int
     hand_frames: int
@@ -162,40 +167,30 @@ class EpisodeSaved(_Msg):
     label: str
 
 
-class Error(_Msg):
-    type: Literal["error"]
+class Error(_ServerMsg, tag="error"):
     code: str
     message: str
     seq: int | None
 
 
-class Calibrated(_Msg):
-    type: Literal["calibrated"]
+class Calibrated(_ServerMsg, tag="calibrated"):
     transform: Pose
 
 
-class Labelled(_Msg):
-    type: Literal["labelled"]
+class Labelled(_ServerMsg, tag="labelled"):
     episode_id: int
     label: str
 
 
-class Pong(_Msg):
-    type: Literal["pong"]
+class Pong(_ServerMsg, tag="pong"):
     t_client_ns: int | None
     t_server_ns: int
 
 
-ServerMessage = Annotated[Welcome | Ack | EpisodeStarted | Calibrated | RobotState | EpisodeSaved | Labelled
-                          | Error | Pong,
-                          Field(discriminator="type")]
-
-
-def server_message(kind: str, **fields: Any) -> dict[str, Any]:
-    """A server message as a plain dict (cheap to encode as JSON or msgpack)."""
-    return {"type": kind, **fields}
+ServerMessage = (Welcome | Ack | FramesDropped | EpisodeStarted | Calibrated | RobotState | EpisodeSaved | Labelled
+                 | Error | Pong)
 
 
 def json_schemas() -> dict[str, Any]:
     """JSON Schema of every client and server message (printed into docs/protocol.md)."""
-    return {"client": CLIENT_ADAPTER.json_schema(), "server": TypeAdapter(ServerMessage).json_schema()}
+    return {"client": msgspec.json.schema(ClientMessage), "server": msgspec.json.schema(ServerMessage)}

@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/protocol_schemas.py
 
-The pydantic models (gateway/protocol.py, worker/robot/protocol.py) are the source of truth; the doc's
+The models (gateway/protocol.py, worker/robot/protocol.py) are the source of truth; the doc's
 three ```json blocks under "## 3. JSON Schemas" are rewritten from them, in order.
 """
 
