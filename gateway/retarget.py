@@ -83,7 +83,8 @@ def hand_command(rows: np.ndarray) -> HandCommand:
     by the protocol, so its quaternion may be anything finite).
     """
     quat, position = rows[PALM, 3:7], rows[PALM, :3]
-    norm = float(np.linalg.norm(quat))
+    with np.errstate(over="ignore"):  # a huge quaternion's norm is inf: rejected just below
+        norm = float(np.linalg.norm(quat))
     if not (0.5 < norm < 2.0 and np.isfinite(position).all()):
         raise UnusablePose(f"palm pose unusable (quaternion norm {norm:.3g})")
     palm_rot = quat_to_matrix(quat)
