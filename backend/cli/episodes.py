@@ -96,7 +96,7 @@ def export(dataset: str = typer.Option(..., "--dataset", help="Dataset to export
     with session_scope() as session:
         try:
             counts = exporters[fmt](session, dataset, out, labels=[s.strip() for s in labels.split(",") if s.strip()])
-        except LookupError as exc:
+        except (LookupError, ValueError) as exc:
             typer.secho(f"error: {exc}", err=True, fg="red")
             raise typer.Exit(1) from None
     typer.echo(f"exported {counts['episodes']} episodes ({counts['frames']} frames) of {dataset!r} to {out} ({fmt})")
