@@ -38,6 +38,9 @@ class Settings(BaseSettings):
         description="Gateway processes sharing its port; 0 = one per CPU core, at most 4.",
     )
     robot_port: int = Field(default=8766, description="Port of the simulated robot endpoint (WebSocket).")
+    hello_timeout: float = Field(
+        default=10.0, gt=0, description="Seconds a gateway or robot connection has to send `hello` before it is closed."
+    )
     api_url: str | None = Field(default=None, description="Where CLI commands find the API (default: localhost).")
     gateway_url: str | None = Field(default=None, description="Where CLI commands find the gateway.")
     token: SecretStr | None = Field(default=None, description="Bearer token CLI commands send.")

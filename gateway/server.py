@@ -26,9 +26,10 @@ from websockets.http11 import Request, Response
 from gateway.calibration_store import CalibrationStore
 from gateway.connection import Connection
 from gateway.errors import CLOSE_POLICY
-from gateway.protocol import HELLO_TIMEOUT_S, MAX_MESSAGE_BYTES, PATH
+from gateway.protocol import MAX_MESSAGE_BYTES, PATH
+from gateway.too_big import encode_like, too_big_connection
 
-SOCKET_MAX_BYTES = 4 * MAX_MESSAGE_BYTES  # larger frames are cut by websockets (1009); ours are checked in-protocol
+SOCKET_MAX_BYTES = 4 * MAX_MESSAGE_BYTES  # up to this, checked in-protocol (the error has the seq); larger: too_big
 
 
 def bearer_token(header: str | None) -> str | None:
@@ -75,17 +76,24 @@ def socket_sender(ws: ServerConnection) -> Callable[[str | bytes], Awaitable[Non
 async def pump(ws: ServerConnection, conn: Any, cleanup: Callable[[], Awaitable[None]]) -> None:
     """Feed one socket's messages to `conn` (hello within the deadline), with its writer task alongside.
 
-    `conn` has `writer()`, `receive(raw)`, `closed` and `shutdown(code, reason)` (the gateway's and the
-    robot endpoint's connections); `cleanup` runs when the client goes away, before the writer drains.
+    `conn` has `writer()`, `receive(raw)`, `emit(message)`, `binary`, `closed` and `shutdown(code, reason)`
+    (the gateway's and the robot endpoint's connections); `cleanup` runs when the client goes away, before
+    the writer drains. A client silent for DEXLAB_HELLO_TIMEOUT seconds gets `hello_required`, then 1008.
     """
+    from backend.config import get_settings
+
+    timeout = get_settings().hello_timeout
+    encode_like(ws, lambda: conn.binary)
     writer = asyncio.create_task(conn.writer())
     try:
-        await conn.receive(await asyncio.wait_for(ws.recv(), HELLO_TIMEOUT_S))
+        await conn.receive(await asyncio.wait_for(ws.recv(), timeout))
         async for raw in ws:
             await conn.receive(raw)
             if conn.closed:
                 break
     except TimeoutError:
+        conn.emit({"type": "error", "code": "hello_required", "seq": None,
+                   "message": f"no hello within {timeout:g} s"})
         conn.shutdown(CLOSE_POLICY, "no hello within the deadline")
     except ConnectionClosed:
         pass
@@ -113,7 +121,8 @@ async def serve_gateway(host: str, port: int, calibrations: CalibrationStore, st
     from backend.tls import server_context
 
     async with serve(lambda ws: handle_socket(ws, calibrations), host, port, process_request=_reject_path,
-                     max_size=SOCKET_MAX_BYTES, compression=None, ping_interval=20, ping_timeout=20,
+                     max_size=SOCKET_MAX_BYTES, create_connection=too_big_connection(MAX_MESSAGE_BYTES),
+                     compression=None, ping_interval=20, ping_timeout=20,
                      reuse_port=reuse_port or None, ssl=server_context(get_settings())):  # wss with DEXLAB_TLS_*
         await stop.wait()
 

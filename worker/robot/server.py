@@ -18,6 +18,7 @@ from gateway import codec
 from gateway.errors import CLOSE_POLICY, CLOSE_TOO_BIG, CLOSE_UNSUPPORTED, ProtocolError, from_exception
 from gateway.protocol import PROTOCOL_VERSION
 from gateway.server import authenticate_token, bearer_token, pump, socket_sender
+from gateway.too_big import too_big_connection
 from worker.robot.protocol import MAX_MESSAGE_BYTES, PATH, ROBOT_ADAPTER
 from worker.robot.sim_robot import NoPolicy, SimRobot
 
@@ -197,7 +198,8 @@ async def serve_robot(host: str, port: int, task: str, stop: asyncio.Event) -> N
 
     try:
         async with serve(lambda ws: handle_socket(ws, server), host, port, process_request=reject,
-                         max_size=MAX_MESSAGE_BYTES, compression=None):
+                         max_size=MAX_MESSAGE_BYTES, create_connection=too_big_connection(MAX_MESSAGE_BYTES),
+                         compression=None):
             await stop.wait()
     finally:
         robot.close()

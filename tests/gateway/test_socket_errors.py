@@ -1,0 +1,94 @@
+"""Errors that only a real socket shows: oversized messages and a missing hello, on both endpoints."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+import msgpack
+import pytest
+from websockets.asyncio.client import connect
+from websockets.exceptions import ConnectionClosed
+
+from gateway.calibration_store import CalibrationStore
+from gateway.protocol import MAX_MESSAGE_BYTES
+from gateway.server import SOCKET_MAX_BYTES, serve_gateway
+from tests.gateway.helpers import hello
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@asynccontextmanager
+async def gateway(tmp_path: Path) -> AsyncIterator[str]:
+    stop, port = asyncio.Event(), _free_port()
+    task = asyncio.create_task(serve_gateway("127.0.0.1", port, CalibrationStore(tmp_path / "cal.json"), stop))
+    for _ in range(100):
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.1):
+                break
+        except OSError:
+            await asyncio.sleep(0.05)
+    try:
+        yield f"ws://127.0.0.1:{port}/v1/teleop"
+    finally:
+        stop.set()
+        await task
+
+
+async def _replies_until_close(ws, decode: Callable = json.loads) -> tuple[list[dict], int | None]:  # noqa: ANN001
+    replies = []
+    try:
+        while True:
+            replies.append(decode(await asyncio.wait_for(ws.recv(), 10)))
+    except ConnectionClosed:
+        return replies, ws.close_code
+
+
+@pytest.mark.parametrize("size", [SOCKET_MAX_BYTES - 1000, SOCKET_MAX_BYTES + 1, 4 * SOCKET_MAX_BYTES])
+def test_oversized_json_message_gets_message_too_big_then_1009(dexlab_env, tmp_path: Path, size: int) -> None:  # noqa: ANN001
+    assert size > MAX_MESSAGE_BYTES
+
+    async def scenario() -> None:
+        async with gateway(tmp_path) as url, connect(url, max_size=None) as ws:
+            await ws.send(json.dumps({"type": "ping", "pad": "x" * size}))
+            replies, code = await _replies_until_close(ws)
+            assert [r["code"] for r in replies] == ["message_too_big"] and code == 1009, (replies, code)
+
+    asyncio.run(scenario())
+
+
+def test_oversized_msgpack_message_is_answered_in_msgpack(dexlab_env, make_token, tmp_path: Path) -> None:  # noqa: ANN001
+    async def scenario() -> None:
+        async with gateway(tmp_path) as url, connect(url, max_size=None) as ws:
+            await ws.send(msgpack.packb(hello(token=make_token("write"))))
+            assert msgpack.unpackb(await ws.recv())["type"] == "welcome"
+            await ws.send(msgpack.packb({"type": "ping", "pad": b"x" * (2 * SOCKET_MAX_BYTES)}))
+            replies, code = await _replies_until_close(ws, msgpack.unpackb)
+            assert [r["code"] for r in replies] == ["message_too_big"] and code == 1009, (replies, code)
+
+    asyncio.run(scenario())
+
+
+def test_connection_without_hello_gets_hello_required_then_1008(dexlab_env, tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
+    from backend.config import get_settings
+
+    monkeypatch.setenv("DEXLAB_HELLO_TIMEOUT", "0.3")
+    get_settings.cache_clear()
+
+    async def scenario() -> None:
+        async with gateway(tmp_path) as url, connect(url) as ws:
+            replies, code = await _replies_until_close(ws)
+            assert [r["code"] for r in replies] == ["hello_required"] and code == 1008, (replies, code)
+
+    try:
+        asyncio.run(scenario())
+    finally:
+        get_settings.cache_clear()
