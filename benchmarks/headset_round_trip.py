@@ -7,11 +7,14 @@ the same run. Success of the recorded demos is read back from the database (the 
 event), not from the headset's view.
 
     .venv/bin/python benchmarks/headset_round_trip.py --episodes 20 [--tasks bottle ball drill] [--faults] [--fast]
+        [--background-training N]
 
 Real time (default) streams at `--rate` Hz while the gateway steps the robot at its control rate, as a real
 operator would; `--fast` is the lock-step mode (one control step per frame). `--faults` adds the stream
 faults a real headset shows: 10 ms send jitter, 2% dropped and 2% reordered frames, 0.1 tracking-loss
-bursts a second.
+bursts a second. `--background-training N` runs N SAC training jobs (real `dexlab worker` processes) for the
+whole measurement, as on a server where operators record while training runs; the expert-direct peer runs
+under the same load.
 """
 
 from __future__ import annotations
@@ -19,8 +22,12 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import os
 import time
+from contextlib import nullcontext
+from pathlib import Path
 
+from background_training import background_training
 from expert_success import run as run_expert_directly
 from private_gateway import private_gateway
 
@@ -48,12 +55,17 @@ def main() -> None:
     ap.add_argument("--rate", type=float, default=60.0, help="Hand frames per second (real time).")
     ap.add_argument("--fast", action="store_true", help="Lock-step mode instead of real time.")
     ap.add_argument("--faults", action="store_true", help="Jitter, drops, reordering and tracking loss.")
+    ap.add_argument("--background-training", type=int, default=0, metavar="N",
+                    help="SAC training jobs (one `dexlab worker` each) running during the measurement.")
     args = ap.parse_args()
 
     from gateway.headset import Faults, Headset, HeadsetOptions
 
-    with private_gateway(prefix="dexlab-roundtrip-") as gateway:
+    with private_gateway(prefix="dexlab-roundtrip-") as gateway, (
+            background_training(args.background_training, Path(os.environ["DEXLAB_DATA_DIR"]))
+            if args.background_training else nullcontext()) as training:
         for task in args.tasks:
+            steps_before = training.steps() if training else []
             direct_rate, _, direct_s = run_expert_directly(task, args.episodes)
             dataset = f"roundtrip-{task}"
             opts = HeadsetOptions(url=gateway.base_url, token=gateway.token, task=task, dataset=dataset,
@@ -71,6 +83,9 @@ def main() -> None:
                 "stored": stored, "complete": complete, "headset_says_success": round(summary.success_rate, 3),
                 "frames_sent": summary.frames_sent, "errors": dict(summary.errors),
                 "seconds": round(time.perf_counter() - start, 1), "direct_seconds": round(direct_s, 1),
+                "background_training": args.background_training, "load_1min": round(os.getloadavg()[0], 2),
+                "training_steps": [b - a for a, b in zip(steps_before, training.steps() if training else [],
+                                                         strict=True)],
             }), flush=True)
 
 
