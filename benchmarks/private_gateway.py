@@ -1,4 +1,4 @@
-"""A `dexlab gateway` subprocess on a private SQLite database, for benchmarks (loopback only)."""
+"""A `dexlab gateway` subprocess on a private SQLite database, and the bare `websockets` peer (loopback only)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ class PrivateGateway:
     proc: subprocess.Popen
 
 
-def _free_port() -> int:
+def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -38,7 +38,7 @@ def private_gateway(workers: int = 1, prefix: str = "dexlab-bench-") -> Iterator
     what the gateway stored.
     """
     tmp = Path(tempfile.mkdtemp(prefix=prefix))
-    port = _free_port()
+    port = free_port()
     env = {"DEXLAB_DATABASE_URL": f"sqlite:///{tmp}/bench.sqlite", "DEXLAB_DATA_DIR": str(tmp),
            "DEXLAB_GATEWAY_PORT": str(port), "DEXLAB_API_HOST": "127.0.0.1"}
     os.environ.update(env)
@@ -55,14 +55,33 @@ def private_gateway(workers: int = 1, prefix: str = "dexlab-bench-") -> Iterator
                             cwd=REPO, env=dict(os.environ),
                             stdout=open(tmp / "gateway.log", "wb"), stderr=subprocess.STDOUT)
     try:
-        deadline = time.time() + 60
-        while socket.socket().connect_ex(("127.0.0.1", port)) != 0:
-            if time.time() > deadline or proc.poll() is not None:
-                sys.exit(f"gateway did not start (log: {tmp / 'gateway.log'})")
-            time.sleep(0.2)
-        time.sleep(1.0 if workers > 1 else 0.0)  # every worker listening, not just the first
+        _wait_listening(port, proc, workers, tmp / "gateway.log")
         yield PrivateGateway(f"ws://127.0.0.1:{port}", token, proc)
     finally:
         proc.terminate()
         if proc.wait(30) != 0:
             print(f"gateway exited with {proc.returncode}", file=sys.stderr)
+
+
+def _wait_listening(port: int, proc: subprocess.Popen, workers: int, log: Path) -> None:
+    deadline = time.time() + 60
+    while socket.socket().connect_ex(("127.0.0.1", port)) != 0:
+        if time.time() > deadline or proc.poll() is not None:
+            sys.exit(f"server did not start (log: {log})")
+        time.sleep(0.2)
+    time.sleep(1.0 if workers > 1 else 0.0)  # every worker listening, not just the first
+
+
+@contextmanager
+def floor_server(workers: int = 1) -> Iterator[tuple[str, subprocess.Popen]]:
+    """benchmarks/floor_server.py (the bare `websockets` peer) on a free port: yields (ws URL, process)."""
+    port = free_port()
+    log = Path(tempfile.mkdtemp(prefix="dexlab-floor-")) / "floor.log"
+    proc = subprocess.Popen([sys.executable, str(REPO / "benchmarks" / "floor_server.py"), str(port), str(workers)],
+                            cwd=REPO, stdout=open(log, "wb"), stderr=subprocess.STDOUT)
+    try:
+        _wait_listening(port, proc, workers, log)
+        yield f"ws://127.0.0.1:{port}", proc
+    finally:
+        proc.terminate()
+        proc.wait(30)
