@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shlex
+import signal
 from pathlib import Path
 
 import typer
@@ -102,6 +103,7 @@ def _run(todo, opts, results: Path, workers: int, parallel: int, command: str): 
     logs = rp.log_dir()
     rp.record_demos(todo, opts, logs, typer.echo)
     procs = rp.start_workers(workers, logs)
+    signal.signal(signal.SIGTERM, _interrupt)  # a terminated reproduce still stops the workers it started
     try:
         with Progress(TextColumn("runs {task.fields[done]}/{task.total:.0f}"), BarColumn(),
                       TimeElapsedColumn()) as bar:
@@ -125,6 +127,10 @@ def _run(todo, opts, results: Path, workers: int, parallel: int, command: str): 
     finally:
         for proc in procs:
             rp.stop_process(proc)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def _command(tasks: str, algorithms: str, seeds: str, demos: int, ablation: str, budget_steps: int,
