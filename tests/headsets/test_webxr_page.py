@@ -1,0 +1,167 @@
+"""The served /teleop page in headless Chromium with an emulated Quest 3 (iwer, hand tracking) against a real
+gateway process: a calibrated reach recorded over ws:// and wss://, a wrong token, and a dropped network."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from tests.headsets.conftest import Stack, free_port
+from tests.headsets.proxy import CuttableRelay
+
+# Animate an emulated hand's origin (XR world, metres) to `to` over `seconds`; resolves when there.
+MOVE_HAND = """async ([side, to, seconds]) => {
+  const hand = window.__xrDevice.hands[side];
+  const from = [hand.position.x, hand.position.y, hand.position.z];
+  const t0 = performance.now();
+  await new Promise((done) => { const id = setInterval(() => {
+    const u = Math.min(1, (performance.now() - t0) / (1000 * seconds));
+    hand.position.set(...from.map((v, k) => v + u * (to[k] - v)));
+    if (u >= 1) { clearInterval(id); done(); } }, 10); }); }"""
+POSE = "([side, pose]) => { window.__xrDevice.hands[side].poseId = pose; }"
+
+CALIBRATION_POINT = [0.1, 1.0, -0.45]  # where the right hand marks the robot base (world)
+# Base frame -> world for a hand held as iwer holds it (fingers along -z): x_base = -z, y_base = -x, z_base = y.
+REACH_START = [CALIBRATION_POINT[0] + 0.10, CALIBRATION_POINT[1] + 0.20, CALIBRATION_POINT[2] - 0.30]
+REACH_END = [REACH_START[0] - 0.15, REACH_START[1] + 0.08, REACH_START[2] - 0.15]
+
+
+def click(page, selector: str) -> None:  # noqa: ANN001
+    """Press a page control. In a session iwer's runtime overlay covers the page, so dispatch the click."""
+    page.dispatch_event(selector, "click")
+
+
+def open_and_connect(page, token: str, dataset: str, gateway: str | None = None) -> None:  # noqa: ANN001
+    page.goto("/teleop" + (f"?gateway={gateway}" if gateway else ""))
+    page.fill("#token", token)
+    page.fill("#dataset", dataset)
+    page.select_option("#task", "bottle")
+    page.click("#connect")
+
+
+def enter_and_calibrate(page) -> None:  # noqa: ANN001
+    page.wait_for_selector("body[data-link=open]")
+    page.click("#enter-xr")  # a real click: the user gesture requestSession needs
+    page.wait_for_selector("body[data-xr=on]")
+    page.evaluate(MOVE_HAND, ["right", CALIBRATION_POINT, 0.2])
+    click(page, "#calibrate")
+    click(page, "#calibrate-confirm")
+    page.wait_for_function("document.getElementById('s-cal').textContent === 'set'")
+
+
+def record_reach(page) -> int:  # noqa: ANN001
+    """Start, engage the clutch (left pinch), reach and close the right hand, label success; the episode id."""
+    page.evaluate(MOVE_HAND, ["right", REACH_START, 0.2])
+    click(page, "#start")
+    page.wait_for_selector("body[data-episode=recording]")
+    page.evaluate(POSE, ["left", "pinch"])
+    page.wait_for_selector("body[data-clutch=engaged]")
+    page.evaluate(MOVE_HAND, ["right", REACH_END, 2.0])
+    page.evaluate(POSE, ["right", "pinch"])
+    time.sleep(0.6)
+    page.evaluate(POSE, ["left", "default"])
+    click(page, "#label-success")
+    page.wait_for_function("document.body.dataset.saved !== ''", timeout=30_000)
+    return int(page.get_attribute("body", "data-saved"))
+
+
+def episode(episode_id: int) -> tuple[object, dict[str, np.ndarray]]:
+    from backend.db.engine import session_scope
+    from backend.db.models import Episode
+    from backend.store.episodes import load_episode_arrays
+
+    with session_scope() as session:
+        row = session.get(Episode, episode_id)
+        session.expunge(row)
+        return row, load_episode_arrays(session, [episode_id])[episode_id]
+
+
+def palm_at_steps(arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """The recorded right palm (base frame) of the freshest hand frame at each control step."""
+    frames_t, steps_t = arrays["hand.t_server_ns"], arrays["step.t_server_ns"]
+    idx = np.clip(np.searchsorted(frames_t, steps_t, side="right") - 1, 0, len(frames_t) - 1)
+    return arrays["hand.right.joints"][idx, 0, :3]  # openxr26 index 0 = PALM
+
+
+def test_page_records_a_reach_the_robot_follows(stack: Stack, chromium_page, make_token) -> None:  # noqa: ANN001
+    page = chromium_page
+    open_and_connect(page, make_token("write"), "webxr-demos")
+    enter_and_calibrate(page)
+    episode_id = record_reach(page)
+
+    row, arrays = episode(episode_id)
+    assert (row.status, row.label) == ("complete", "success")
+    assert row.meta["joint_set"] == "webxr25" and row.meta["client_frame"] == "openxr"
+    assert row.num_steps > 40 and len(arrays["hand.seq"]) > 100
+    assert arrays["hand.right.present"].all() and arrays["hand.left.present"].all()
+    assert (arrays["hand.right.flags"] == 15).all()
+    assert np.diff(arrays["hand.seq"]).min() > 0
+
+    engaged = arrays["event.clutch"].astype(bool)
+    assert engaged.mean() > 0.8
+    robot = arrays["observation.state"][:, 6:9]  # palm centre in the base frame
+    hand = palm_at_steps(arrays)
+    # The hand reached about 20 cm; the robot palm went along and ends where the hand palm is.
+    assert np.linalg.norm(hand[-1] - hand[0]) > 0.15
+    assert np.linalg.norm(robot[-1] - robot[0]) > 0.12
+    assert np.linalg.norm(robot[0] - hand[engaged.argmax()]) > 0.05
+    assert np.linalg.norm(robot[-1] - hand[-1]) < 0.03
+    motion = hand[-1] - hand[0]
+    progress_hand, progress_robot = hand @ motion, robot @ motion
+    assert np.corrcoef(progress_hand[engaged], progress_robot[engaged])[0, 1] > 0.9
+    assert page.inner_text("#s-rtt") != "–"
+    assert page.errors == []
+
+
+@pytest.mark.parametrize("stack", ["ws"], indirect=True)
+def test_wrong_token_is_refused_and_not_retried(stack: Stack, chromium_page) -> None:  # noqa: ANN001
+    page = chromium_page
+    open_and_connect(page, "dxl_not-a-token", "nope")
+    page.wait_for_selector("body[data-link=refused]")
+    assert "unauthorized" in page.inner_text("#notice")
+    time.sleep(1.5)  # no reconnect loop against a refusal
+    assert page.get_attribute("body", "data-link") == "refused"
+    assert page.is_disabled("#enter-xr") and page.is_disabled("#start")
+
+
+@pytest.mark.parametrize("stack", ["ws"], indirect=True)
+def test_dropped_network_keeps_the_recorded_part_and_reconnects(stack: Stack, chromium_page, make_token) -> None:  # noqa: ANN001
+    from sqlalchemy import select
+
+    from backend.db.engine import session_scope
+    from backend.db.models import Episode
+
+    page = chromium_page
+    gateway_port = int(stack.gateway_url.rsplit(":", 1)[1].split("/")[0])
+    with CuttableRelay(free_port(), gateway_port) as relay:
+        open_and_connect(page, make_token("write"), "dropped", f"ws://127.0.0.1:{relay.port}/v1/teleop")
+        enter_and_calibrate(page)
+        page.evaluate(MOVE_HAND, ["right", REACH_START, 0.2])
+        click(page, "#start")
+        page.wait_for_selector("body[data-episode=recording]")
+        page.evaluate(POSE, ["left", "pinch"])
+        page.evaluate(MOVE_HAND, ["right", REACH_END, 1.0])
+        relay.cut()
+        page.wait_for_function("document.getElementById('notice').textContent.includes('aborted')")
+        page.wait_for_function("document.body.dataset.link === 'open' && document.body.dataset.episode === 'idle'")
+        assert relay.connections == 2
+        assert "Reconnected" in page.inner_text("#notice")
+        assert page.inner_text("#s-cal") == "set"
+
+        def aborted() -> list[Episode]:
+            with session_scope() as session:
+                return list(session.scalars(select(Episode).where(Episode.status == "aborted")))
+
+        from tests.utils.processes import wait_for
+
+        wait_for(lambda: len(aborted()) == 1, timeout=20, what="the aborted episode")
+        first = aborted()[0]
+        assert first.num_steps > 0 and first.label == "unlabelled"
+        episode_id = record_reach(page)  # the next episode records normally, with the stored calibration
+    row, arrays = episode(episode_id)
+    assert row.status == "complete"
+    for key in ("p", "q"):
+        assert np.allclose(row.meta["calibration"][key], first.meta["calibration"][key], atol=1e-9)
+    assert np.linalg.norm(arrays["observation.state"][-1, 6:9] - palm_at_steps(arrays)[-1]) < 0.03
