@@ -117,6 +117,22 @@ def test_report_command_rebuilds_the_page_from_files_without_a_database(tmp_path
     assert result.exit_code == 0, result.output
     page = out.read_text()
     assert "| metric | BC | SAC | Ours (CL-SAC) |" in page and page.rstrip().endswith("Kept.")
-    assert (out.parent / "results_curves.png").exists()
+    assert (out.parent / "results_curves.png").exists() and (out.parent / "results_diagnostics.png").exists()
+    assert "![training diagnostics](results_diagnostics.png)" in page
     empty = CliRunner().invoke(app, ["bench", "report", "--results", str(tmp_path / "none"), "--out", str(out)])
     assert empty.exit_code == 1 and "no result files" in empty.output
+
+
+def test_diagnostics_figure_lists_logged_keys_and_averages_the_runs_that_reach_a_step(tmp_path: Path) -> None:
+    from worker.bench.curves import diagnostic_keys, mean_metric, plot_diagnostics
+    from worker.bench.results import Curve
+
+    short = make_summary(seed=1).model_copy(update={"metrics": {
+        "diag/demo_mse": Curve(step=[0, 100], value=[0.0, 1.0]), "diag/zeta": Curve(step=[0], value=[1.0])}})
+    long = make_summary(seed=2).model_copy(update={"metrics": {
+        "diag/demo_mse": Curve(step=[0, 200], value=[2.0, 4.0]), "losses/alpha": Curve(step=[0], value=[1.0])}})
+    assert diagnostic_keys([short, long]) == ["diag/demo_mse", "losses/alpha", "diag/zeta"]
+    steps, mean = mean_metric([short, long], "diag/demo_mse", points=3)
+    assert steps.tolist() == [0, 100, 200] and mean.tolist() == pytest.approx([1.0, 2.0, 4.0])
+    assert plot_diagnostics([short, long], ["bottle"], tmp_path / "d.png") and (tmp_path / "d.png").stat().st_size
+    assert not plot_diagnostics([make_summary("bc").model_copy(update={"metrics": {}})], ["bottle"], tmp_path / "e.png")

@@ -210,7 +210,8 @@ def setup_section(runs: list[RunSummary], root: Path) -> str:
     return "\n".join(lines)
 
 
-def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "") -> str:
+def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "",
+           diagnostics: str | None = None) -> str:
     """The whole results page; text after DISCUSSION_MARK in `previous` is carried over."""
     tasks = tasks_of(runs)
     parts = ["# Reproduction of the paper's Tables III and IV", "",
@@ -232,8 +233,15 @@ def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "
             if table:
                 parts += [f"### {TASK_TITLES.get(task, task)}", "", table, ""]
     parts += ["## Aggregate over seeds and tasks (interquartile mean, stratified bootstrap)", "",
-              iqm_table(runs, tasks), "", "## Learning curves (Fig. 6)", "", f"![learning curves]({figure})", "",
-              "## Definitions", "",
+              iqm_table(runs, tasks), "", "## Learning curves (Fig. 6)", "",
+              "Evaluation success over environment steps, mean over seeds with a min-max band (steps where every "
+              "seed evaluated); dashed: named variants.", "", f"![learning curves]({figure})", ""]
+    if diagnostics:
+        parts += ["## Training diagnostics", "",
+                  "Training metrics from the result files (bucket means), mean over seeds: training-episode success, "
+                  "the deterministic policy's MSE to the demo actions, the entropy temperature, Q, then every other "
+                  "`diag/` metric.", "", f"![training diagnostics]({diagnostics})", ""]
+    parts += ["## Definitions", "",
               "- **Success rate**: fraction of the final evaluation's deterministic-policy episodes (seeded, fixed "
               "per run) in which the task's success event fired; the ± is the standard deviation over seeds. "
               "**Pooled**: all seeds' final-evaluation episodes together, with the 95% Wilson interval.",
@@ -255,10 +263,12 @@ def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "
 
 def write_report(runs: list[RunSummary], out: Path, root: Path) -> Path:
     """Write the results page and its learning-curve figure beside it; returns the figure's path."""
-    from worker.bench.curves import plot_curves
+    from worker.bench.curves import plot_curves, plot_diagnostics
 
-    figure = out.parent / "results_curves.png"
+    figure, diagnostics = out.parent / "results_curves.png", out.parent / "results_diagnostics.png"
     plot_curves(runs, tasks_of(runs), figure)
+    has_diagnostics = plot_diagnostics(runs, tasks_of(runs), diagnostics)
     previous = out.read_text() if out.exists() else ""
-    out.write_text(render(runs, root=root, figure=figure.name, previous=previous))
+    out.write_text(render(runs, root=root, figure=figure.name, previous=previous,
+                          diagnostics=diagnostics.name if has_diagnostics else None))
     return figure
