@@ -15,6 +15,7 @@ from typing import Any
 
 from gateway import codec
 from gateway.errors import CLOSE_POLICY, CLOSE_TOO_BIG, ProtocolError, from_exception
+from gateway.flow import FlowControl
 from gateway.frames import Calibration
 from gateway.protocol import MAX_MESSAGE_BYTES, Hello
 from gateway.recorder import EpisodeRecorder
@@ -89,6 +90,7 @@ class Connection:
     error_budget: ErrorBudget = field(default_factory=ErrorBudget)
     unacked: int = 0
     sync: ClockSync = field(default_factory=ClockSync)
+    flow: FlowControl = field(default_factory=FlowControl)
     saving: asyncio.Future | None = None  # the last episode handed to the saver
     _queue: asyncio.Queue = field(default_factory=lambda: asyncio.Queue(OUTBOUND_QUEUE))
 
@@ -146,6 +148,8 @@ class Connection:
             if len(raw) > MAX_MESSAGE_BYTES:
                 raise ProtocolError("message_too_big", f"message of {len(raw)} bytes exceeds {MAX_MESSAGE_BYTES}",
                                     seq=codec.peek_seq(raw[:256]), close_code=CLOSE_TOO_BIG)
+            if self.flow.active and self.hello is not None and self.flow.drop(self, raw):
+                return  # too old to keep: dropped and reported (gateway/flow.py)
             try:
                 message = codec.decode(raw)
             except Exception:

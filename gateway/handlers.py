@@ -153,7 +153,9 @@ async def handle_hand_frame(conn: Connection, msg: HandFrameData) -> None:
     head = msg.head
     if head is not None and not _poses_plainly_valid(head[None]):
         _check_pose(head[None], seq)
-    stale = conn.sync.age_s(msg.t_client_ns, t_server) > MAX_FRAME_AGE_S
+    age = conn.sync.age_s(msg.t_client_ns, t_server)
+    stale = age > MAX_FRAME_AGE_S
+    conn.flow.saw(age)
     conn.last_seq = seq
     episode = conn.episode
     if episode is not None:

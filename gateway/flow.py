@@ -1,0 +1,91 @@
+"""Flow control: a gateway that falls behind drops frames too old to matter, cheaply, and says which.
+
+Frames queue in the socket when they arrive faster than the gateway processes them, and each queued
+frame adds to every later frame's latency. While the frames it reads are older than half of
+OVERLOAD_AGE_S (`behind`: the hand_frame handler passes each accepted frame's age to `saw`), the connection first
+reads only the stamp (type, seq, t_client_ns: a few µs, the joints are skipped in C) of each frame;
+one older than OVERLOAD_AGE_S is dropped: not validated, not recorded, not acknowledged, and reported
+in a `frames_dropped` message (the first drop of a run at once, then every DROP_REPORT_EVERY drops, the
+rest when the run ends, which is always before the next `ack`). The backlog so drains at the cost of
+reading it, and a client that is told sends fewer frames (docs/protocol.md 1.10).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import msgspec
+
+from gateway.protocol import OVERLOAD_AGE_S
+
+if TYPE_CHECKING:
+    from gateway.connection import Connection
+
+DROP_REPORT_EVERY = 30
+
+
+class _Stamp(msgspec.Struct):
+    type: str
+    seq: int = -1
+    t_client_ns: int = -1
+
+
+_STAMP_MSGPACK = msgspec.msgpack.Decoder(_Stamp)
+_STAMP_JSON = msgspec.json.Decoder(_Stamp)
+
+
+def _stamp(raw: str | bytes) -> _Stamp | None:
+    """The stamp of a well-formed hand_frame, else None (the full decode reports what is wrong)."""
+    try:
+        stamp = _STAMP_JSON.decode(raw) if isinstance(raw, str) else _STAMP_MSGPACK.decode(raw)
+    except msgspec.DecodeError:
+        return None
+    return stamp if stamp.type == "hand_frame" and stamp.seq >= 0 and stamp.t_client_ns >= 0 else None
+
+
+@dataclass
+class FlowControl:
+    """One connection's drop state: the run of dropped frames not yet reported."""
+
+    behind: bool = False
+    first_seq: int = -1
+    last_seq: int = -1
+    count: int = 0
+    in_run: bool = False
+    dropped: int = 0  # over the connection's life
+
+    @property
+    def active(self) -> bool:
+        """Whether `receive` must look at the next message here before decoding it."""
+        return self.behind or self.count > 0
+
+    def saw(self, age_s: float) -> None:
+        """The age of a frame just accepted: look at stamps first while frames come in old."""
+        self.behind = age_s > OVERLOAD_AGE_S / 2
+
+    def drop(self, conn: Connection, raw: str | bytes) -> bool:
+        """True when `raw` is a frame older than OVERLOAD_AGE_S (dropped and counted); any other message
+        ends the run of drops (reported first)."""
+        stamp = _stamp(raw)
+        if stamp is not None and stamp.seq > conn.last_seq:
+            age = conn.sync.age_s(stamp.t_client_ns, conn.clock())
+            self.saw(age)
+            if age > OVERLOAD_AGE_S:
+                if not self.count:
+                    self.first_seq = stamp.seq
+                self.last_seq, self.count, self.dropped = stamp.seq, self.count + 1, self.dropped + 1
+                if not self.in_run or self.count >= DROP_REPORT_EVERY:
+                    self.in_run = True
+                    self.report(conn)
+                return True
+        self.in_run = False
+        self.report(conn)
+        return False
+
+    def report(self, conn: Connection) -> None:
+        """Send the pending `frames_dropped` (if any)."""
+        if self.count:
+            conn.emit({"type": "frames_dropped", "first_seq": self.first_seq, "last_seq": self.last_seq,
+                       "count": self.count, "max_age_s": OVERLOAD_AGE_S})
+            self.count = 0
