@@ -54,9 +54,7 @@ def reproduce(
 ) -> None:
     """Train and evaluate every missing run; each run's result file is written as soon as it ends.
 
-    A run is skipped when its file exists with the same full resolved config (preset values, budget,
-    overrides, demo count) and final-evaluation size; interrupted runs still in the database are
-    picked up again, so the same command resumes the work over sessions and days.
+    Skips runs whose file matches (same resolved config, final-evaluation size); resumes interrupted runs.
     """
     from worker.bench import plan as pl
 

@@ -71,3 +71,20 @@ def test_runs_on_file_are_skipped_and_stale_or_forced_ones_rerun(tmp_path: Path)
     assert pending(plan_jobs(_opts(bc_updates=300)), tmp_path, 50)[1] == []  # another budget does not match
     assert pending(jobs, tmp_path, 50, force=True) == (jobs, [])
     assert done.exists()
+
+
+def test_dry_run_lists_what_runs_and_what_is_skipped(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from backend.cli.main import app
+
+    opts = ReproduceOptions(algorithms=["sac"], seeds=[1, 2], ablation=[], budget_steps=300, budget_scale={})
+    _written(plan_jobs(opts)[0], tmp_path)
+    args = ["bench", "reproduce", "--dry-run", "--algorithms", "sac", "--seeds", "1,2", "--ablation", "",
+            "--budget-steps", "300", "--budget-scale", "", "--results", str(tmp_path)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert f"skip {tmp_path}/bottle/sac-1.json" in result.output
+    assert f"run  {tmp_path}/bottle/sac-2.json  (300 steps)" in result.output
+    bad = CliRunner().invoke(app, [*args, "--variant", "oops"])
+    assert bad.exit_code == 2 and "variant 'oops'" in bad.output
