@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import hmac
+import re
 import secrets
-from datetime import datetime
+from datetime import UTC, datetime, timedelta
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -40,23 +41,70 @@ def create_token(session: Session, *, scope: Scope, name: str = "", operator: st
     return row, raw
 
 
-def authenticate(session: Session, raw_token: str | None, required: Scope = Scope.read) -> ApiToken | None:
-    """The live token row when `raw_token` is valid and its scope covers `required`, else None."""
+class TokenRefused(Exception):
+    """Why a token is not accepted; `reason` is missing, unknown, revoked, expired or scope."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason, self.message = reason, message
+
+
+def check_token(session: Session, raw_token: str | None, required: Scope = Scope.read) -> ApiToken:
+    """The live token row for `raw_token` if its scope covers `required`; raises TokenRefused saying why not."""
     if not raw_token:
-        return None
+        raise TokenRefused("missing", "no token given")
     row = session.scalar(select(ApiToken).where(ApiToken.digest == token_digest(raw_token)))
-    if row is None or row.revoked_at is not None or not Scope(row.scope).allows(required):
-        return None
+    if row is None:
+        raise TokenRefused("unknown", "unknown token")
     now = utcnow()
+    if row.revoked_at is not None:
+        raise TokenRefused("revoked", f"token {row.prefix}... (id {row.id}) was revoked at {_iso(row.revoked_at)}")
     if row.expires_at is not None and _aware(row.expires_at) <= now:
-        return None
+        raise TokenRefused("expired", f"token {row.prefix}... (id {row.id}) expired at {_iso(row.expires_at)}")
+    if not Scope(row.scope).allows(required):
+        raise TokenRefused("scope", f"token {row.prefix}... has scope '{row.scope}'; '{required.value}' is needed")
     last = row.last_used_at
     if last is None or (now - _aware(last)).total_seconds() > 60:
         row.last_used_at = now
     return row
 
 
-def _aware(value):  # noqa: ANN001, ANN202 (datetime from SQLite may be naive)
-    from datetime import UTC
+def authenticate(session: Session, raw_token: str | None, required: Scope = Scope.read) -> ApiToken | None:
+    """The live token row when `raw_token` is valid and its scope covers `required`, else None."""
+    try:
+        return check_token(session, raw_token, required)
+    except TokenRefused:
+        return None
 
+
+def list_tokens(session: Session) -> list[ApiToken]:
+    """Every token, newest first (revoked and expired ones included)."""
+    return list(session.scalars(select(ApiToken).order_by(ApiToken.id.desc())))
+
+
+def revoke_token(session: Session, *, token_id: int) -> ApiToken | None:
+    """Revoke a token now (a second revoke keeps the first time); None when there is no such token."""
+    row = session.get(ApiToken, token_id)
+    if row is not None and row.revoked_at is None:
+        row.revoked_at = utcnow()
+    return row
+
+
+_UNITS = {"s": 1, "m": 60, "h": 3600, "d": 86400}
+
+
+def parse_duration(text: str) -> timedelta:
+    """`30d`, `12h`, `15m`, `90s` -> timedelta; ValueError for anything else (or zero)."""
+    match = re.fullmatch(r"\s*(\d{1,7})\s*([smhd])\s*", text or "")
+    if match is None or int(match[1]) == 0:
+        raise ValueError(f"{text!r} is not a duration like 30d, 12h, 15m or 90s")
+    return timedelta(seconds=int(match[1]) * _UNITS[match[2]])
+
+
+def _iso(value: datetime) -> str:
+    return _aware(value).isoformat(timespec="seconds")
+
+
+def _aware(value: datetime) -> datetime:
+    """A datetime from SQLite may be naive: it is UTC."""
     return value if value.tzinfo else value.replace(tzinfo=UTC)

@@ -25,7 +25,7 @@ from websockets.http11 import Request, Response
 
 from gateway.calibration_store import CalibrationStore
 from gateway.connection import Connection
-from gateway.errors import CLOSE_POLICY
+from gateway.errors import CLOSE_POLICY, ProtocolError
 from gateway.protocol import MAX_MESSAGE_BYTES, PATH
 from gateway.too_big import encode_like, too_big_connection
 
@@ -41,16 +41,21 @@ def bearer_token(header: str | None) -> str | None:
 
 
 async def authenticate_token(raw: str | None) -> str | None:
-    """Operator name (or token name) for a valid write-scope token, else None (DB work off the loop)."""
+    """Operator name (or token name) for a valid write-scope token, None without a token (DB work off the loop).
+
+    An unknown, revoked, expired or too weak token raises `unauthorized` saying which.
+    """
     from backend.db.engine import session_scope
     from backend.db.models import Scope
-    from backend.security import authenticate
+    from backend.security import TokenRefused, check_token
 
-    def check() -> str | None:
+    def check() -> str:
         with session_scope() as session:
-            row = authenticate(session, raw, Scope.write)
-            if row is None:
-                return None
+            try:
+                row = check_token(session, raw, Scope.write)
+            except TokenRefused as refused:
+                raise ProtocolError("unauthorized", f"{refused.message} (a write-scope token is required)",
+                                    close_code=CLOSE_POLICY) from None
             return row.operator.name if row.operator is not None else (row.name or row.prefix)
 
     return await asyncio.to_thread(check) if raw else None

@@ -11,7 +11,9 @@ from sqlalchemy.orm import Session
 from backend.api.errors import ApiError
 from backend.db.engine import get_sessionmaker
 from backend.db.models import ApiToken, Scope
-from backend.security import authenticate
+from backend.security import TokenRefused, check_token
+
+_REFUSED = {"revoked": "Token revoked.", "expired": "Token expired."}
 
 
 def get_db() -> Iterator[Session]:
@@ -39,9 +41,10 @@ def require_scope(scope: Scope) -> Callable[..., ApiToken]:
         raw = bearer_token(request)
         if not raw:
             raise ApiError(401, "unauthorized", "Missing bearer token (Authorization: Bearer <token>).")
-        token = authenticate(session, raw, Scope.read)
-        if token is None:
-            raise ApiError(401, "unauthorized", "Invalid or revoked token.")
+        try:
+            token = check_token(session, raw, Scope.read)
+        except TokenRefused as refused:
+            raise ApiError(401, "unauthorized", _REFUSED.get(refused.reason, "Invalid token.")) from None
         if not Scope(token.scope).allows(scope):
             raise ApiError(403, "forbidden", f"This action needs a token with scope '{scope.value}'.")
         session.commit()

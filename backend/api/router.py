@@ -2,7 +2,7 @@
 
 from fastapi import APIRouter
 
-from backend.api.routes import datasets, episodes, evaluations, health, metrics, policies, robots, runs, teleop
+from backend.api.routes import datasets, episodes, evaluations, health, metrics, policies, robots, runs, teleop, tokens
 
 api_router = APIRouter()
 api_router.include_router(health.router)
@@ -14,3 +14,4 @@ api_router.include_router(evaluations.router)
 api_router.include_router(policies.router)
 api_router.include_router(robots.router)
 api_router.include_router(teleop.router)
+api_router.include_router(tokens.router)

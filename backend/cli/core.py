@@ -73,22 +73,71 @@ def token_create(
     scope: str = typer.Option("read", "--scope", help="read, write or admin."),
     name: str = typer.Option("", "--name", help="What the token is for."),
     operator: str = typer.Option("", "--operator", help="Operator the token belongs to."),
+    expires_in: str = typer.Option("", "--expires-in", help="Lifetime like 30d, 12h, 15m or 90s (default: none)."),
 ) -> None:
     """Create a token; the token itself is printed alone on the last line (shown once)."""
+    from backend.db.base import utcnow
     from backend.db.engine import check_database, get_engine, session_scope
     from backend.db.models import Scope
-    from backend.security import create_token
+    from backend.security import create_token, parse_duration
 
     try:
         chosen = Scope(scope)
     except ValueError:
         typer.secho(f"error: unknown scope {scope!r}; choose one of read, write, admin", err=True, fg="red")
         raise typer.Exit(2) from None
+    try:
+        expires_at = utcnow() + parse_duration(expires_in) if expires_in else None
+    except ValueError as exc:
+        typer.secho(f"error: --expires-in: {exc}", err=True, fg="red")
+        raise typer.Exit(2) from None
     check_database(get_engine())
     with session_scope() as session:
-        row, raw = create_token(session, scope=chosen, name=name, operator=operator or None)
-        typer.echo(f"created {chosen.value} token {row.prefix}... (id {row.id}); store it now, it is not shown again:")
+        row, raw = create_token(session, scope=chosen, name=name, operator=operator or None, expires_at=expires_at)
+        until = f", expires {expires_at.isoformat(timespec='seconds')}" if expires_at else ""
+        typer.echo(f"created {chosen.value} token {row.prefix}... (id {row.id}{until}); "
+                   "store it now, it is not shown again:")
     typer.echo(raw)
+
+
+@token_app.command("list")
+def token_list(as_json: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
+    """List tokens (id, scope, name, created, expires, revoked); never the secret."""
+    from datetime import datetime
+
+    from backend.db.engine import check_database, get_engine, session_scope
+    from backend.security import list_tokens
+
+    def when(value: datetime | None) -> str:
+        return value.isoformat(timespec="seconds") if value else "-"
+
+    check_database(get_engine())
+    with session_scope() as session:
+        rows = [{"id": r.id, "prefix": r.prefix, "scope": r.scope, "name": r.name,
+                 "operator": r.operator.name if r.operator else None, "created": when(r.created_at),
+                 "expires": when(r.expires_at), "revoked": when(r.revoked_at)} for r in list_tokens(session)]
+    if as_json:
+        typer.echo(json.dumps(rows, indent=2))
+        return
+    typer.echo(f"{'id':>5}  {'prefix':<12} {'scope':<6} {'created':<25} {'expires':<25} {'revoked':<25} name")
+    for r in rows:
+        typer.echo(f"{r['id']:>5}  {r['prefix']:<12} {r['scope']:<6} {r['created']:<25} {r['expires']:<25} "
+                   f"{r['revoked']:<25} {r['name']}")
+
+
+@token_app.command("revoke")
+def token_revoke(token_id: int = typer.Argument(..., help="Token id (see `dexlab token list`).")) -> None:
+    """Revoke a token: the API and the gateway refuse it from now on."""
+    from backend.db.engine import check_database, get_engine, session_scope
+    from backend.security import revoke_token
+
+    check_database(get_engine())
+    with session_scope() as session:
+        row = revoke_token(session, token_id=token_id)
+        if row is None:
+            typer.secho(f"error: no token {token_id}", err=True, fg="red")
+            raise typer.Exit(1)
+        typer.echo(f"token {row.prefix}... (id {row.id}) revoked at {row.revoked_at.isoformat(timespec='seconds')}")
 
 
 def worker(

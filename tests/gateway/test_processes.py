@@ -95,6 +95,6 @@ def test_sim_headset_with_a_wrong_token_says_so_and_exits_1(dexlab_env, tmp_path
                               "--token", "dxl_wrong", "--url", f"ws://127.0.0.1:{port}"], env, tmp_path / "hs.log")
     assert headset.wait(timeout=60) == 1
     errors = [line for line in (tmp_path / "hs.log").read_text().splitlines() if line.startswith("error:")]
-    assert errors == ["error: gateway closed the connection: 1008 missing or invalid token (write scope required) "
+    assert errors == ["error: gateway closed the connection: 1008 unknown token (a write-scope token is required) "
                       "(the gateway log says more)"]
     assert stop_process(gateway) == 0, (tmp_path / "gateway.log").read_text()

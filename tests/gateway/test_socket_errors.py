@@ -92,3 +92,31 @@ def test_connection_without_hello_gets_hello_required_then_1008(dexlab_env, tmp_
         asyncio.run(scenario())
     finally:
         get_settings.cache_clear()
+
+
+@pytest.mark.parametrize("via", ["hello", "header"])
+@pytest.mark.parametrize("problem", ["expired", "revoked"])
+def test_expired_or_revoked_token_is_unauthorized_saying_why(dexlab_env, via: str, problem: str) -> None:  # noqa: ANN001
+    from datetime import timedelta
+
+    from backend.db.base import utcnow
+    from backend.db.engine import session_scope
+    from backend.db.models import Scope
+    from backend.security import create_token, revoke_token
+    from gateway.server import authenticate_token
+    from tests.gateway.helpers import Harness
+
+    with session_scope() as session:
+        expires_at = utcnow() - timedelta(seconds=1) if problem == "expired" else None
+        row, raw = create_token(session, scope=Scope.write, expires_at=expires_at)
+        if problem == "revoked":
+            revoke_token(session, token_id=row.id)
+
+    async def scenario() -> None:
+        h = Harness(header_token=raw if via == "header" else None, authenticate=authenticate_token)
+        replies = await h.feed(hello(token=raw if via == "hello" else None))
+        assert [(m["type"], m.get("code")) for m in replies] == [("error", "unauthorized")], replies
+        assert problem in replies[0]["message"] and raw not in replies[0]["message"]
+        assert h.closed is not None and h.closed[0] == 1008
+
+    asyncio.run(scenario())
