@@ -1,0 +1,132 @@
+"""The Unity package's protocol core (clients/unity/Runtime/Core, no UnityEngine) compiled with Mono's mcs and run
+as a process against a real gateway: a scripted right-hand reach in the xrhands joint set and Unity frame."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.headsets.conftest import Stack
+from tests.utils.processes import REPO_ROOT
+
+CORE = REPO_ROOT / "clients" / "unity" / "Runtime" / "Core"
+DRIVER = Path(__file__).parent / "csharp" / "Driver.cs"
+RATE_HZ = 60.0
+
+
+@pytest.fixture(scope="module")
+def driver_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Driver.exe built from the core's sources and the console driver (C# 7.2, what mcs accepts)."""
+    assert shutil.which("mcs") and shutil.which("mono"), "Mono is missing: run scripts/ensure-test-tools.sh"
+    out = tmp_path_factory.mktemp("csharp") / "Driver.exe"
+    sources = sorted(str(p) for p in CORE.glob("*.cs"))
+    build = subprocess.run(["mcs", "-langversion:7.2", "-warnaserror+", f"-out:{out}", "-r:System.dll", *sources,
+                            str(DRIVER)], capture_output=True, text=True)
+    assert build.returncode == 0, build.stdout + build.stderr
+    return out
+
+
+def test_core_uses_no_unityengine() -> None:
+    for source in CORE.glob("*.cs"):
+        assert "UnityEngine" not in source.read_text().replace("No UnityEngine here", ""), source.name
+
+
+def reach_path() -> tuple[dict, np.ndarray, np.ndarray]:
+    """(script for the driver, base-frame rows of every frame (n, 26, 8) in openxr26, closure of every frame).
+
+    The palm goes from the robot's start pose 23 cm forward, left and up in 2 s, then the hand closes in 0.7 s.
+    """
+    from gateway.frames import unity_to_openxr
+    from gateway.hand_model import hand_rows
+    from gateway.headset import SIM_CALIBRATION
+    from gateway.joints import from_openxr26
+    from gateway.retarget import ee_to_palm_joint
+
+    start, end = np.array([0.30, -0.10, 0.20]), np.array([0.45, 0.05, 0.28])
+    quat = np.array([-0.7071, 0.0, 0.0, 0.7071])  # the robot's palm at reset, fingers forward
+    n_move, n_close = int(2.0 * RATE_HZ), int(0.7 * RATE_HZ)
+    base, closures, wire = [], [], []
+    for k in range(n_move + n_close):
+        u = min(1.0, k / n_move)
+        closure = 0.8 * max(0.0, (k - n_move) / n_close)
+        pos, q = ee_to_palm_joint(start + u * (end - start), quat)
+        rows = hand_rows(pos, q, closure, 0.4)
+        unity = unity_to_openxr(SIM_CALIBRATION.inverse().apply(rows))  # the same swap both ways
+        base.append(rows)
+        closures.append(closure)
+        wire.append(from_openxr26("xrhands", unity).tolist())
+    script = {"rate_hz": RATE_HZ, "calibration": SIM_CALIBRATION.as_pose(), "frames": wire}
+    return script, np.array(base), np.array(closures)
+
+
+def run_driver(exe: Path, stack: Stack, token: str, script: dict, tmp_path: Path, *extra: str) -> tuple[int, dict]:
+    path = tmp_path / "path.json"
+    path.write_text(json.dumps(script))
+    proc = subprocess.run(["mono", str(exe), "--url", stack.gateway_url, "--token", token, "--dataset", "unity-demos",
+                           "--path", str(path), *extra], capture_output=True, text=True, timeout=120)
+    lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
+    assert lines, proc.stdout + proc.stderr + stack.log("gateway")
+    return proc.returncode, json.loads(lines[-1])
+
+
+def stored(episode_id: int) -> tuple[object, dict[str, np.ndarray]]:
+    from tests.headsets.test_webxr_page import episode
+
+    return episode(episode_id)
+
+
+@pytest.mark.parametrize("stack", ["ws"], indirect=True)
+@pytest.mark.parametrize("encoding", ["msgpack", "json"])
+def test_mono_client_records_a_reach_the_robot_follows(driver_exe: Path, stack: Stack, make_token, tmp_path: Path,
+                                                      encoding: str) -> None:  # noqa: ANN001
+    script, base, closures = reach_path()
+    code, summary = run_driver(driver_exe, stack, make_token("write"), script, tmp_path, "--encoding", encoding)
+    assert code == 0, summary
+    assert (summary["status"], summary["label"]) == ("complete", "success")
+    assert summary["hand_frames"] >= 0.9 * len(base) and summary["robot_states"] > 20 and summary["acks"] > 10
+    assert summary["rtt_ms"] > 0
+
+    row, arrays = stored(summary["episode_id"])
+    assert row.meta["joint_set"] == "xrhands" and row.meta["client_frame"] == "unity"
+    assert row.meta["device"] == "mono-driver" and len(arrays["hand.seq"]) == summary["hand_frames"]
+    # Every recorded hand (converted from Unity frame + XR Hands order, through the calibration) is one of the
+    # scripted base-frame hands, joint for joint.
+    recorded = arrays["hand.right.joints"][:, :, :3]
+    gaps = np.abs(recorded[:, None] - base[None, :, :, :3]).max(axis=(2, 3)).min(axis=1)
+    assert gaps.max() < 1e-5
+    # The robot palm follows the hand palm to the end of the reach, and the hand closes with it.
+    robot = arrays["observation.state"][:, 6:9]
+    assert np.linalg.norm(robot[-1] - robot[0]) > 0.15
+    assert np.linalg.norm(robot[-1] - base[-1, 0, :3]) < 0.03
+    closure = arrays["action"][:, 6]
+    assert closure[-1] - closure[:10].mean() > 0.8
+
+
+@pytest.mark.parametrize("stack", ["ws"], indirect=True)
+def test_mono_client_reconnects_after_a_drop(driver_exe: Path, stack: Stack, make_token, tmp_path: Path) -> None:  # noqa: ANN001
+    from sqlalchemy import select
+
+    from backend.db.engine import session_scope
+    from backend.db.models import Episode
+
+    script, _, _ = reach_path()
+    code, summary = run_driver(driver_exe, stack, make_token("write"), script, tmp_path, "--drop-after", "60")
+    assert code == 0, summary
+    assert summary["interrupted"] and summary["sessions"] == 2 and summary["status"] == "complete"
+    assert any("aborted" in notice for notice in summary["notices"])
+    with session_scope() as session:
+        episodes = list(session.scalars(select(Episode).order_by(Episode.id)))
+    assert [e.status for e in episodes] == ["aborted", "complete"]
+    assert episodes[0].num_steps > 0
+
+
+@pytest.mark.parametrize("stack", ["ws"], indirect=True)
+def test_mono_client_with_a_wrong_token_is_refused(driver_exe: Path, stack: Stack, tmp_path: Path) -> None:
+    script, _, _ = reach_path()
+    code, summary = run_driver(driver_exe, stack, "dxl_wrong", script, tmp_path)
+    assert code == 3 and summary["refused"].startswith("unauthorized")
