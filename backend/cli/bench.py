@@ -90,7 +90,7 @@ def reproduce(
 
 def _run(todo, opts, results: Path, workers: int, parallel: int, command: str):  # noqa: ANN001, ANN202
     """Record demos, start workers, run the jobs with a progress bar; returns their outcomes."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from backend.db.engine import check_database, get_engine
     from worker.bench import reproduce as rp
@@ -103,8 +103,8 @@ def _run(todo, opts, results: Path, workers: int, parallel: int, command: str): 
     procs = rp.start_workers(workers, logs)
     signal.signal(signal.SIGTERM, _interrupt)  # a terminated reproduce still stops the workers it started
     try:
-        with Progress(TextColumn("runs {task.fields[done]}/{task.total:.0f}"), BarColumn(),
-                      TimeElapsedColumn()) as bar:
+        with Progress(TextColumn("runs {task.fields[done]}/{task.total:.0f}"), BarColumn(), TimeElapsedColumn(),
+                      TextColumn("left"), TimeRemainingColumn()) as bar:
             handle = bar.add_task("runs", total=len(todo), done=0)
 
             class Events:

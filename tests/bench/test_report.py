@@ -136,3 +136,14 @@ def test_diagnostics_figure_lists_logged_keys_and_averages_the_runs_that_reach_a
     assert steps.tolist() == [0, 100, 200] and mean.tolist() == pytest.approx([1.0, 2.0, 4.0])
     assert plot_diagnostics([short, long], ["bottle"], tmp_path / "d.png") and (tmp_path / "d.png").stat().st_size
     assert not plot_diagnostics([make_summary("bc").model_copy(update={"metrics": {}})], ["bottle"], tmp_path / "e.png")
+
+
+def test_setup_flags_seeds_that_ran_with_different_configs() -> None:
+    from worker.bench.report import mixed_configs
+
+    runs = _runs()
+    assert mixed_configs(runs) == []
+    odd = runs[0].model_copy(update={"config": {**runs[0].config, "actor_lr": 1e-4}})
+    assert mixed_configs([odd, *runs[1:]]) == ["bottle cl-sac (actor_lr)"]
+    assert "**Seeds ran with different configs**: bottle cl-sac (actor_lr)." in render(
+        [odd, *runs[1:]], root=Path("r"), figure="c.png")

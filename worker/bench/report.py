@@ -175,6 +175,18 @@ def ablation_table(runs: list[RunSummary], task: str) -> str | None:
     return "\n".join(rows)
 
 
+def mixed_configs(runs: list[RunSummary]) -> list[str]:
+    """`task label (fields)` for every comparison group whose seeds ran with different configs."""
+    found = []
+    for task in tasks_of(runs):
+        for name, group in comparison(runs, task, variants=True).items():
+            fields = sorted({k for r in group for k in r.config})
+            differ = [k for k in fields if len({json.dumps(r.config.get(k), sort_keys=True) for r in group}) > 1]
+            if differ:
+                found.append(f"{task} {name} ({', '.join(differ)})")
+    return found
+
+
 def setup_section(runs: list[RunSummary], root: Path) -> str:
     """Where the numbers come from: files, commands, budgets, evaluation, code and machines."""
     per_task = ", ".join(f"{t}: {sum(r.task == t for r in runs)}" for t in tasks_of(runs))
@@ -189,6 +201,7 @@ def setup_section(runs: list[RunSummary], root: Path) -> str:
     machines = sorted({f"{r.machine.processor}, {r.machine.cores} cores" for r in runs})
     finished = sorted(r.finished_at for r in runs if r.finished_at)
     wall = [r.wall_s for r in runs]
+    mixed = mixed_configs(runs)
     lines = [
         f"- Source: {len(runs)} result files under `{root}/` ({per_task}); this page is rebuilt from them alone "
         "by `dexlab bench report`, and `dexlab bench reproduce` adds the runs that are missing.",
@@ -202,6 +215,8 @@ def setup_section(runs: list[RunSummary], root: Path) -> str:
         "- Demonstrations: datasets " + ", ".join(sorted({f"`{r.dataset}`" for r in runs if r.dataset}))
         + " (recorded through the gateway by the simulated headset where they held too few); complete, "
         "success-labelled episodes only.",
+        ("- **Seeds ran with different configs**: " + "; ".join(mixed) + "." if mixed else
+         "- Within each task and algorithm, every seed ran with the same config."),
         "- Code: " + ", ".join(f"`{c}`" + (" with uncommitted changes" if d else "") for c, d in commits)
         + "; machines: " + "; ".join(machines) + ".",
         f"- Written {finished[0][:10] if finished else '?'} to {finished[-1][:10] if finished else '?'}; training "
