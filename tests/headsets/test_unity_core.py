@@ -125,6 +125,22 @@ def test_mono_client_reconnects_after_a_drop(driver_exe: Path, stack: Stack, mak
     assert episodes[0].num_steps > 0
 
 
+def test_calibration_at_the_palm_puts_the_base_there(driver_exe: Path, tmp_path: Path) -> None:
+    from gateway.frames import Calibration, unity_to_openxr
+
+    script, _, _ = reach_path()
+    path = tmp_path / "path.json"
+    path.write_text(json.dumps(script))
+    out = subprocess.run(["mono", str(driver_exe), "--path", str(path), "--print-calibration", "1"],
+                         capture_output=True, text=True, timeout=60)
+    pose = json.loads(out.stdout)
+    rows = np.array(script["frames"][0])[[1, 0, *range(2, 26)]]  # xrhands (wrist, palm, ..) -> openxr26 (palm, ..)
+    base = Calibration.from_pose(pose["p"], pose["q"]).apply(unity_to_openxr(rows))
+    assert np.allclose(base[0, :3], 0.0, atol=1e-9)  # openxr26 PALM at the base origin
+    fingers = base[12, :3] - base[1, :3]  # wrist -> middle proximal: forward (+x), level
+    assert fingers[0] > 0.05 and abs(fingers[1]) < 1e-9
+
+
 @pytest.mark.parametrize("stack", ["ws"], indirect=True)
 def test_mono_client_with_a_wrong_token_is_refused(driver_exe: Path, stack: Stack, tmp_path: Path) -> None:
     script, _, _ = reach_path()

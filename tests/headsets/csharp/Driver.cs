@@ -52,6 +52,11 @@ public static class Driver
         var script = (Dictionary<string, object>)Json.Decode(File.ReadAllText(args["path"]));
         var frames = (List<object>)script["frames"];
         var rate = Convert.ToDouble(script["rate_hz"]);
+        if (args.ContainsKey("print-calibration")) // the robot base at the first frame's right palm
+        {
+            Console.WriteLine(Json.Encode(CalibrationMath.BaseAtPalm(Joints((List<object>)frames[0]), true).ToWire()));
+            return 0;
+        }
         int dropAfter = args.ContainsKey("drop-after") ? int.Parse(args["drop-after"]) : -1;
         var options = new TeleopOptions {
             Url = new Uri(args["url"]), Token = args["token"], Device = "mono-driver", RateHz = rate,
