@@ -44,7 +44,7 @@ def planned_services(settings: Settings, *, start_worker: bool, robot_task: str)
         services.append(Service("robot", [*dexlab, "robot", "--task", robot_task],
                                 f"ws://{settings.api_host}:{settings.robot_port}/v1/robot"))
     if start_worker:
-        services.append(Service("worker", [*dexlab, "worker", "--loglevel", "WARNING"]))
+        services.append(Service("worker", [*dexlab, "worker", "--loglevel", "WARNING", "--quiet"]))
     return services
 
 

@@ -145,9 +145,11 @@ def worker(
     concurrency: int = typer.Option(0, "--concurrency", "-c", help="Parallel tasks (default from settings)."),
     name: str = typer.Option("", "--name", "-n", help="Worker name (default worker-<pid>@<host>)."),
     loglevel: str = typer.Option("INFO", "--loglevel"),
+    quiet: bool = typer.Option(False, "--quiet", help="No Celery banner, no superuser warning (`dexlab up`)."),
 ) -> None:
     """Run a Celery worker process that executes training and evaluation jobs."""
     import os
+    import warnings
 
     from backend.config import get_settings
     from backend.db.engine import check_database, get_engine
@@ -159,7 +161,12 @@ def worker(
     from worker.celery_app import app as celery_app
 
     node = name or f"worker-{os.getpid()}@%h"
-    celery_app.worker_main(["worker", "-Q", queues, "--pool", "threads", "-c",
+    if quiet:  # JSON-only content, so running as root (a container) is safe: Celery's warning is noise here
+        from celery.exceptions import SecurityWarning
+
+        warnings.filterwarnings("ignore", message="You're running the worker with superuser privileges",
+                                category=SecurityWarning)
+    celery_app.worker_main([*(["--quiet"] if quiet else []), "worker", "-Q", queues, "--pool", "threads", "-c",
                             str(concurrency or settings.worker_concurrency), "-n", node,
                             "--loglevel", loglevel, "--without-gossip", "--without-mingle"])
 

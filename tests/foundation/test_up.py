@@ -55,5 +55,18 @@ def test_up_serves_health_with_one_worker_and_stops_cleanly(dexlab_env: dict[str
     finally:
         up.send_signal(signal.SIGTERM)
         code = up.wait(timeout=60)
-    assert code == 0, (tmp_path / "up.log").read_text()[-3000:]
+    output = (tmp_path / "up.log").read_text()
+    assert code == 0, output[-3000:]
     wait_for(lambda: not any(_alive(pid) for pid in children), timeout=10, what="children to exit")
+    assert_only_our_output(output)
+    assert "dexlab is up" in output and "gateway listening on" in output and "dexlab stopped." in output
+
+
+THIRD_PARTY_NOISE = ["argv[0]=", "pybullet build time", "SecurityWarning", "superuser privileges", "[config]",
+                     "-------------- ", ".> app:", "[queues]", "Nodes: "]
+
+
+def assert_only_our_output(output: str) -> None:
+    """No pybullet start-up lines, no Celery banner or root warning in a command's output."""
+    found = [noise for noise in THIRD_PARTY_NOISE if noise in output]
+    assert not found, f"third-party noise {found} in:\n{output[-3000:]}"

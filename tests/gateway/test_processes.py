@@ -98,3 +98,22 @@ def test_sim_headset_with_a_wrong_token_says_so_and_exits_1(dexlab_env, tmp_path
     assert errors == ["error: gateway closed the connection: 1008 unknown token (a write-scope token is required) "
                       "(the gateway log says more)"]
     assert stop_process(gateway) == 0, (tmp_path / "gateway.log").read_text()
+
+
+def test_sim_headset_and_gateway_print_only_our_lines(dexlab_env, make_token, tmp_path: Path) -> None:  # noqa: ANN001
+    """Every episode opens a simulation in the gateway: no pybullet `argv[0]=` or build-time banner anywhere."""
+    from tests.foundation.test_up import assert_only_our_output
+
+    port = free_port()
+    env = {**dexlab_env, "DEXLAB_GATEWAY_PORT": str(port)}
+    gateway = dexlab_process(["gateway", "--workers", "1"], env, tmp_path / "gateway.log")
+    wait_for(lambda: _listening(port) or gateway.poll() is not None, timeout=60, what="gateway to listen")
+    headset = dexlab_process(["sim-headset", "--task", "ball", "--dataset", "quiet", "--episodes", "2", "--fast",
+                              "--token", make_token("write"), "--url", f"ws://127.0.0.1:{port}"], env,
+                             tmp_path / "hs.log")
+    assert headset.wait(timeout=120) == 0, (tmp_path / "hs.log").read_text()
+    assert stop_process(gateway) == 0
+    headset_out, gateway_out = (tmp_path / "hs.log").read_text(), (tmp_path / "gateway.log").read_text()
+    assert_only_our_output(headset_out)
+    assert_only_our_output(gateway_out)
+    assert "ball -> quiet" in headset_out and "gateway listening on" in gateway_out

@@ -7,6 +7,7 @@ from typing import Any
 
 import gymnasium as gym
 
+import worker.sim.bullet_quiet  # noqa: F401 - first: imports pybullet without its banner
 from worker.sim.env import DexGraspEnv
 from worker.sim.tasks import TASK_CLASSES
 

@@ -10,6 +10,7 @@ import pybullet as pb
 from gymnasium import spaces
 from pybullet_utils.bullet_client import BulletClient
 
+from worker.sim.bullet_quiet import silenced
 from worker.sim.events import Events, detect_events, read_contacts
 from worker.sim.perception import NoisyDetector, ObjectDetector
 from worker.sim.reward import RewardConfig, cos_psi, reward_terms
@@ -74,7 +75,8 @@ class DexGraspEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (ACTION_DIM,), dtype=np.float32)
 
         task_cls = TASK_CLASSES[task]
-        self.client = BulletClient(pb.DIRECT)
+        with silenced((1,)):  # the native connect prints `argv[0]=`
+            self.client = BulletClient(pb.DIRECT)
         c = self.client
         task_options = task_options or {}
         if task_cls.deformable_world(task_options):

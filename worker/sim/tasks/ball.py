@@ -6,6 +6,7 @@ import numpy as np
 from pybullet_utils.bullet_client import BulletClient
 
 from worker.sim.assets import BALL_MESH
+from worker.sim.bullet_quiet import silenced
 from worker.sim.tasks.base import Region, Task
 
 RADIUS, MASS = 0.045, 0.15
@@ -56,25 +57,26 @@ class BallTask(Task):
 
     def _load_soft(self, pos: list[float], quat: list[float]) -> int:
         fem = self.mode == "fem"
-        body = self.client.loadSoftBody(
-            str(BALL_MESH),
-            basePosition=pos,
-            baseOrientation=quat,
-            scale=RADIUS,
-            mass=MASS,
-            useNeoHookean=int(fem),
-            NeoHookeanMu=6000,
-            NeoHookeanLambda=10000,
-            NeoHookeanDamping=0.05,
-            useMassSpring=int(not fem),
-            useBendingSprings=0,
-            springElasticStiffness=200,
-            springDampingStiffness=0.5,
-            useSelfCollision=0,
-            frictionCoeff=1.0,
-            collisionMargin=0.002,
-            useFaceContact=1,
-        )
+        with silenced((1,)):  # the native loader prints its node/link/face counts
+            body = self.client.loadSoftBody(
+                str(BALL_MESH),
+                basePosition=pos,
+                baseOrientation=quat,
+                scale=RADIUS,
+                mass=MASS,
+                useNeoHookean=int(fem),
+                NeoHookeanMu=6000,
+                NeoHookeanLambda=10000,
+                NeoHookeanDamping=0.05,
+                useMassSpring=int(not fem),
+                useBendingSprings=0,
+                springElasticStiffness=200,
+                springDampingStiffness=0.5,
+                useSelfCollision=0,
+                frictionCoeff=1.0,
+                collisionMargin=0.002,
+                useFaceContact=1,
+            )
         self.client.changeVisualShape(body, -1, rgbaColor=COLOUR)
         return body
 
