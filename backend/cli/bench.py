@@ -77,7 +77,7 @@ def reproduce(
         for job in done:
             typer.echo(f"skip {job.key.path(results)}")
         return
-    outcomes = _run(todo, opts, results, workers, parallel or max(1, workers),
+    outcomes = _run(todo, opts, results, workers, parallel or max(1, workers), force,
                     _command(tasks, algorithms, seeds, demos, ablation, budget_steps, budget_scale, bc_updates, preset,
                              overrides, variants, final_episodes)) if todo else []
     failed = [o for o in outcomes if o.path is None]
@@ -88,7 +88,7 @@ def reproduce(
         raise typer.Exit(1)
 
 
-def _run(todo, opts, results: Path, workers: int, parallel: int, command: str):  # noqa: ANN001, ANN202
+def _run(todo, opts, results: Path, workers: int, parallel: int, force: bool, command: str):  # noqa: ANN001, ANN202
     """Record demos, start workers, run the jobs with a progress bar; returns their outcomes."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -117,7 +117,7 @@ def _run(todo, opts, results: Path, workers: int, parallel: int, command: str): 
                     bar.update(handle, completed=finished + active, done=finished)
 
             return rp.run_jobs(todo, root=results, final_episodes=opts.final_episodes, parallel=parallel,
-                               command=command, events=Events())
+                               command=command, events=Events(), reuse_finished=not force)
     except KeyboardInterrupt:
         typer.secho("interrupted: written files stay; the same command resumes (queued runs are picked up again)",
                     err=True, fg="yellow")

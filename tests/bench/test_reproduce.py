@@ -122,3 +122,13 @@ def test_downsample_keeps_short_curves_and_drops_non_finite_values() -> None:
     assert curve.step == [1, 3] and curve.value == [0.5, 0.1235]
     long = downsample(list(range(1000)), [float(i) for i in range(1000)], max_points=10)
     assert len(long.step) == 10 and long.value[0] == 49.5 and long.step[-1] == 950
+
+
+def test_force_trains_again_instead_of_adopting_a_succeeded_run(worker: FakeWorker, tmp_path: Path) -> None:
+    job = _jobs([3])[0]
+    first = rp.run_jobs([job], root=tmp_path, final_episodes=4, parallel=1, command="c", events=worker, poll=0)
+    again = rp.run_jobs([job], root=tmp_path, final_episodes=4, parallel=1, command="c", events=worker, poll=0)
+    forced = rp.run_jobs([job], root=tmp_path, final_episodes=4, parallel=1, command="c", events=worker, poll=0,
+                         reuse_finished=False)
+    run_ids = [o[0].summary.run_id for o in (first, again, forced)]
+    assert run_ids[0] == run_ids[1] != run_ids[2]

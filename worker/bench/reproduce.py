@@ -105,10 +105,11 @@ def eval_run_name(train_id: int, episodes: int) -> str:
     return f"repro-eval-{train_id}-n{episodes}"
 
 
-def adopt_training(session: Session, job: Job) -> Run | None:
-    """The newest queued, running or succeeded bench run of `job` with the same config (a resumed reproduce)."""
+def adopt_training(session: Session, job: Job, finished: bool = True) -> Run | None:
+    """The newest queued, running (or, if `finished`, succeeded) bench run of `job` with the same config."""
+    statuses = _LIVE if finished else _LIVE[:2]
     runs = session.scalars(select(Run).where(Run.name == job.run_name, Run.kind == "train", Run.created_by == "bench",
-                                             Run.status.in_(_LIVE)).order_by(Run.id.desc()))
+                                             Run.status.in_(statuses)).order_by(Run.id.desc()))
     return next((r for r in runs if canonical(r.config) == canonical(job.config)), None)
 
 
@@ -148,16 +149,17 @@ def queue_evaluation(session: Session, run: Run, episodes: int) -> Run:
 
 
 def run_jobs(jobs: list[Job], *, root: Path, final_episodes: int, parallel: int, command: str, events: Events,
-             poll: float = 5.0) -> list[Outcome]:
+             reuse_finished: bool = True, poll: float = 5.0) -> list[Outcome]:
     """Train and evaluate every job, writing each result file as soon as its evaluation ends.
 
     At most `parallel` jobs are queued at a time (plus runs adopted from an interrupted reproduce), so a
-    finished run's evaluation is next in line and an interruption leaves little in the queue.
+    finished run's evaluation is next in line and an interruption leaves little in the queue. Queued and
+    running runs of a job are adopted, succeeded ones too unless `reuse_finished` is False (--force).
     """
     todo, active, outcomes = list(jobs), [], []
     with get_sessionmaker()() as session:
         for job in list(todo):
-            run = adopt_training(session, job)
+            run = adopt_training(session, job, finished=reuse_finished)
             if run is not None:
                 todo.remove(job)
                 ev = adopt_evaluation(session, run.id, final_episodes)
@@ -191,7 +193,6 @@ def _advance(session: Session, slot: _Slot, episodes: int, root: Path, command: 
              events: Events) -> Outcome | None:
     """Move one job on (queue its evaluation, write its file); its Outcome once it is over."""
     run = session.get(Run, slot.train_id)
-    session.refresh(run)
     if slot.eval_id is None:
         if run.status == RunStatus.succeeded.value:
             try:
@@ -203,7 +204,6 @@ def _advance(session: Session, slot: _Slot, episodes: int, root: Path, command: 
             return _failed(slot.job, f"run {run.id} {run.status}: {_first_line(run.error)}", events)
         return None
     ev = session.get(Run, slot.eval_id)
-    session.refresh(ev)
     if ev.status == RunStatus.succeeded.value:
         try:
             summary = summarise(session, slot.job, run, ev, final_episodes=episodes, command=command)
