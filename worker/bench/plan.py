@@ -32,7 +32,7 @@ class ReproduceOptions:
     ablation: list[int] = field(default_factory=lambda: [5, 10, 15, 30, 50])
     budget_steps: int = 15_000
     budget_scale: dict[str, float] = field(default_factory=lambda: {"sac": 5.0, "ppo": 5.0})
-    """Per-algorithm multiplier of budget_steps (SAC and PPO from scratch are the paper's slow baselines)."""
+    """Per-algorithm multiplier of budget_steps (BC: of bc_updates); SAC and PPO from scratch are the slow ones."""
     bc_updates: int = 3_000
     preset: str = "fast"
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -116,7 +116,7 @@ def _job(opts: ReproduceOptions, task: str, algo: str, variant: Variant | None, 
                  **(variant.overrides if variant else {}), **(opts.overrides.get(label, {}) if variant else {})}
     if uses_demos:
         overrides["max_demos"] = n
-    budget = opts.bc_updates if algo == "bc" else round(opts.budget_steps * opts.budget_scale.get(algo, 1.0))
+    budget = round((opts.bc_updates if algo == "bc" else opts.budget_steps) * opts.budget_scale.get(algo, 1.0))
     config = build_train_config(algorithm=algo, task=task, preset=opts.preset, budget_steps=budget,
                                 overrides=overrides)
     key = ResultKey(task, algo, variant.label if variant else None, seed, n if uses_demos else None, role)  # type: ignore[arg-type]
