@@ -1,16 +1,18 @@
 """`hand_frame`, the hot path: a decoded (already strictly typed) frame as numpy arrays.
 
 codec decodes the frame into `protocol.HandFrame` in one C pass with every type check; this module
-only copies the numbers into arrays: one flat list per frame, one `array('d')` conversion, so the
+only copies the numbers into arrays: one flat list per frame, one `struct.pack` of it, so the
 range, count and pose checks that follow (handlers.handle_hand_frame) run as a few array operations.
 """
 
 from __future__ import annotations
 
-from array import array
-from collections.abc import Sequence
+import struct
+from collections.abc import Callable, Sequence
+from functools import cache
 
 import numpy as np
+from msgspec.structs import astuple
 
 from gateway.protocol import HandFrame, Joint
 
@@ -32,17 +34,28 @@ class HandFrameData:
             start += count
 
 
+@cache
+def _packer(kind: str, n: int) -> Callable[..., bytes]:
+    return struct.Struct(f"={n}{kind}").pack
+
+
 def joint_arrays(joints: Sequence[Joint]) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 8) float64 rows [p, q, r] and (n,) int64 flags of validated joints."""
+    """(n, 8) float64 rows [p, q, r] and (n,) int64 flags of validated joints.
+
+    One loop that unpacks each Struct in C (`astuple`) and one `struct.pack` of all the numbers: a third
+    of the cost of converting the same list with `array('d', ...)` or `np.array`.
+    """
     flat: list[float] = []
     flags: list[int] = []
-    for j in joints:
-        flat += j.p
-        flat += j.q
-        flat.append(j.r)
-        flags.append(j.flags)
-    return np.frombuffer(array("d", flat), dtype=np.float64).reshape(-1, 8), \
-        np.frombuffer(array("q", flags), dtype=np.int64)
+    extend, append, append_flag = flat.extend, flat.append, flags.append
+    for p, q, r, f in map(astuple, joints):
+        extend(p)
+        extend(q)
+        append(r)
+        append_flag(f)
+    n = len(flags)
+    return np.frombuffer(_packer("d", 8 * n)(*flat), dtype=np.float64).reshape(n, 8), \
+        np.frombuffer(_packer("q", n)(*flags), dtype=np.int64)
 
 
 def from_struct(msg: HandFrame) -> HandFrameData:
