@@ -20,6 +20,8 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.api.conftest import auth, client  # noqa: F401 - fixtures shared with the API tests
+from tests.browser.conftest import live_server, page_for  # noqa: F401 - and with the dashboard tests
 from tests.utils.processes import REPO_ROOT, dexlab_process, stop_process, wait_for
 
 IWER_JS = Path(__file__).parent / "js" / "node_modules" / "iwer" / "build" / "iwer.js"
