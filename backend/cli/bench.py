@@ -35,8 +35,9 @@ def reproduce(
     demos: int = typer.Option(15, "--demos", help="Demonstrations for BC and the BC-initialised methods."),
     ablation: str = typer.Option("5,10,15,30,50", "--ablation", help="BC demo counts (Table III); '' to skip."),
     budget_steps: int = typer.Option(15_000, "--budget-steps", help="Environment steps per RL run."),
-    budget_scale: str = typer.Option("sac=5,ppo=5", "--budget-scale",
-                                     help="Per-algorithm multipliers of --budget-steps, e.g. sac=5,ppo=5."),
+    budget_scale: str = typer.Option(
+        "sac=5,ppo=5", "--budget-scale",
+        help="Per-algorithm multipliers of --budget-steps (bc: of --bc-updates), e.g. sac=5,ppo=5."),
     bc_updates: int = typer.Option(3_000, "--bc-updates", help="Gradient updates per BC run."),
     preset: str = typer.Option("fast", "--preset"),
     overrides: str = typer.Option("{}", "--set", help='JSON {"all": {...}, "<algo>": {...}} config overrides.'),
