@@ -165,3 +165,56 @@ def test_dropped_network_keeps_the_recorded_part_and_reconnects(stack: Stack, ch
     for key in ("p", "q"):
         assert np.allclose(row.meta["calibration"][key], first.meta["calibration"][key], atol=1e-9)
     assert np.linalg.norm(arrays["observation.state"][-1, 6:9] - palm_at_steps(arrays)[-1]) < 0.03
+
+
+# Test-side probe: the right index fingertip as the page last read it (the tip nearest the right hand's origin).
+TIP_PROBE = """(() => {
+  const frame = window.XRFrame.prototype, read = frame.getJointPose;
+  frame.getJointPose = function (joint, space) {
+    const pose = read.call(this, joint, space);
+    if (pose && joint.jointName === 'index-finger-tip') {
+      const t = pose.transform.position, o = window.__xrDevice.hands.right.position;
+      const d = Math.hypot(t.x - o.x, t.y - o.y, t.z - o.z);
+      if (!window.__rightTip || d < 0.25) window.__rightTip = [t.x, t.y, t.z];
+    }
+    return pose;
+  };
+})();"""
+# Where a panel button is (world), from the panel layout the page exports, for a viewer at its start pose.
+BUTTON_AT = """async ([id]) => {
+  const { PANEL, BUTTONS } = await import('/static/teleop/hud.js');
+  const p = window.__xrDevice.position, b = BUTTONS.find((x) => x.id === id);
+  const u = ((b.x + b.w / 2) / PANEL.pxW - 0.5) * PANEL.w, v = (0.5 - (b.y + b.h / 2) / PANEL.pxH) * PANEL.h;
+  const c = Math.cos(PANEL.tilt), s = Math.sin(PANEL.tilt);
+  const centre = [p.x + u, p.y - PANEL.below + v * c, p.z - PANEL.ahead - v * s];
+  return { centre, normal: [0, s, c] }; }"""
+
+
+def press_panel_button(page, button: str) -> None:  # noqa: ANN001
+    """Touch a panel button with the right index fingertip: approach along its normal, push through, retract."""
+    at = page.evaluate(BUTTON_AT, [button])
+    tip = np.array(page.evaluate("window.__rightTip"))
+    origin = np.array(page.evaluate("(({x, y, z}) => [x, y, z])(window.__xrDevice.hands.right.position)"))
+    offset, centre, normal = tip - origin, np.array(at["centre"]), np.array(at["normal"])
+    for depth, seconds in ((0.06, 0.3), (-0.005, 0.4), (0.06, 0.3)):
+        page.evaluate(MOVE_HAND, ["right", (centre + depth * normal - offset).tolist(), seconds])
+
+
+@pytest.mark.parametrize("stack", ["ws"], indirect=True)
+def test_in_headset_panel_buttons_start_end_and_label_an_episode(stack: Stack, chromium_page, make_token) -> None:  # noqa: ANN001
+    page = chromium_page
+    page.add_init_script(TIP_PROBE)
+    open_and_connect(page, make_token("write"), "panel")
+    page.wait_for_selector("body[data-link=open]")
+    page.click("#enter-xr")
+    page.wait_for_selector("body[data-xr=on]")
+    page.evaluate(POSE, ["right", "point"])
+    page.wait_for_function("window.__rightTip !== undefined")
+    press_panel_button(page, "episode")
+    page.wait_for_selector("body[data-episode=recording]")
+    press_panel_button(page, "episode")
+    page.wait_for_function("document.body.dataset.saved !== ''", timeout=30_000)
+    press_panel_button(page, "success")
+    page.wait_for_function("document.getElementById('notice').textContent.includes('relabelled success')")
+    row, _ = episode(int(page.get_attribute("body", "data-saved")))
+    assert (row.status, row.label) == ("complete", "success")

@@ -6,7 +6,9 @@ void main() { uv = vec2(a.x + 0.5, 0.5 - a.y); gl_Position = mvp * vec4(a * size
 const FS = `precision mediump float; uniform sampler2D tex; uniform vec4 tint; varying vec2 uv;
 void main() { gl_FragColor = texture2D(tex, uv) * tint; }`;
 
-const PANEL_W = 0.36, PANEL_H = 0.225, PX_W = 640, PX_H = 400;
+/** Panel size (m) and texture size (px); placed 0.5 m ahead of the viewer, 0.3 m below the eyes, tilted 0.5 rad. */
+export const PANEL = { w: 0.36, h: 0.225, pxW: 640, pxH: 400, ahead: 0.5, below: 0.3, tilt: 0.5 };
+const { w: PANEL_W, h: PANEL_H, pxW: PX_W, pxH: PX_H } = PANEL;
 export const BUTTONS = [ // x, y, w, h in panel pixels
   { id: "episode", x: 16, y: 300, w: 190, h: 84 },
   { id: "success", x: 224, y: 300, w: 190, h: 84 },
@@ -60,14 +62,14 @@ export class Hud {
     this.marker = null;
   }
 
-  /** Put the panel 0.5 m ahead of the viewer and 0.3 m below the eyes, tilted toward them. */
+  /** Put the panel ahead of the viewer and below the eyes, tilted toward them. */
   placeInFront(viewerTransform) {
     const { position: p, orientation: q } = viewerTransform;
     // forward = -z of the viewer, projected on the floor
     const fx = -2 * (q.x * q.z + q.w * q.y), fz = -(1 - 2 * (q.x * q.x + q.y * q.y));
     const n = Math.hypot(fx, fz) || 1;
     const yaw = Math.atan2(-fx / n, -fz / n);
-    this.model = placement([p.x + 0.5 * fx / n, p.y - 0.3, p.z + 0.5 * fz / n], yaw, -0.5);
+    this.model = placement([p.x + PANEL.ahead * fx / n, p.y - PANEL.below, p.z + PANEL.ahead * fz / n], yaw, -PANEL.tilt);
   }
 
   /** Redraw the panel texture: `lines` of status text, button captions and which are enabled. */
