@@ -105,19 +105,21 @@ async def handle_start_episode(conn: Connection, msg: StartEpisode) -> None:
 
 
 _QUAT_NORM2_RANGE = ((1.0 - QUAT_NORM_TOLERANCE) ** 2, (1.0 + QUAT_NORM_TOLERANCE) ** 2)
-_min, _max = np.minimum.reduce, np.maximum.reduce  # without ndarray.min's Python-level wrapper
+# squared rows @ _SUMS = per row (|p|^2 + r^2, |q|^2, -|q|^2), each at most its _BOUNDS entry when plainly valid;
+# the other weights are a negligible 1e-300 of the column's sign, never 0: inf * 0 would be NaN with a warning
+_SUMS = np.full((8, 3), 1e-300) * [1.0, 1.0, -1.0]
+_SUMS[[0, 1, 2, 7], 0], _SUMS[3:7, 1], _SUMS[3:7, 2] = 1.0, 1.0, -1.0
+_BOUNDS = np.array([MAX_POSITION_M**2, _QUAT_NORM2_RANGE[1], -_QUAT_NORM2_RANGE[0]])
+_all, _le = np.logical_and.reduce, np.less_equal  # without ndarray.all's Python-level wrapper
 
 
 def _poses_plainly_valid(rows: np.ndarray) -> bool:
-    """True when every (n, 8) row passes `_check_pose` whatever its flags (a few array ops).
+    """True when every (n, 8) row passes `_check_pose` whatever its flags (one product, one comparison).
 
-    One bound covers positions and radius: unit quaternion components are far below MAX_POSITION_M, so
-    including them changes nothing. NaN fails every comparison and inf the bounds: any doubt goes to the
-    exact check.
+    |p|^2 + r^2 <= MAX_POSITION_M^2 implies every coordinate and the radius within the bound. NaN fails
+    every comparison and inf the bounds: any doubt goes to the exact check.
     """
-    norm2 = np.einsum("ij,ij->i", rows[:, 3:7], rows[:, 3:7])
-    lo, hi = _QUAT_NORM2_RANGE
-    return bool(_min(norm2) >= lo and _max(norm2) <= hi and _max(np.abs(rows), axis=None) <= MAX_POSITION_M)
+    return bool(_all(_le((rows * rows) @ _SUMS, _BOUNDS), axis=None))
 
 
 def _check_pose(rows: np.ndarray, seq: int | None, flags: np.ndarray | None = None) -> None:
