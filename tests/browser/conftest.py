@@ -7,6 +7,7 @@ import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -18,7 +19,9 @@ from tests.utils.processes import REPO_ROOT, stop_process, wait_for
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-SCREENSHOTS = REPO_ROOT / "docs" / "screenshots"
+SCREENSHOTS = Path(os.environ.get("DEXLAB_SCREENSHOTS") or Path(tempfile.gettempdir()) / "dexlab-screenshots")
+"""Where the browser tests save their screenshots: `DEXLAB_SCREENSHOTS=docs/screenshots` refreshes the
+README's pictures; by default they go to a temporary folder, so a test run leaves the checkout clean."""
 
 
 # tests.api fixtures (client, auth, factory) are shared by the browser tests.
@@ -80,7 +83,7 @@ def page_for(live_server: str, make_token: Callable[[str], str]) -> Iterator[Cal
 
 
 def screenshot(page: object, name: str) -> None:
-    """Save a full-page screenshot to docs/screenshots/<name>.png."""
+    """Save a full-page screenshot to SCREENSHOTS/<name>.png."""
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     tmp = SCREENSHOTS / f".{name}.png"
     page.screenshot(path=str(tmp), full_page=True)
