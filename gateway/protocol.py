@@ -19,7 +19,7 @@ ACK_EVERY = 3
 HELLO_TIMEOUT_S = 10.0
 HEARTBEAT_TIMEOUT_S = 0.5
 MAX_FRAME_AGE_S = 0.15
-OVERLOAD_AGE_S = 0.2  # older frames are dropped (flow control, gateway/flow.py)
+OVERLOAD_AGE_S = MAX_FRAME_AGE_S  # while behind, older frames are dropped (flow control, gateway/flow.py)
 MAX_POSITION_M = 10.0
 QUAT_NORM_TOLERANCE = 0.01
 

@@ -51,8 +51,8 @@ def test_a_backlog_is_dropped_reported_and_never_acknowledged() -> None:
                                                                    if t == "frames_dropped")
 
 
-def test_stale_frames_under_the_overload_age_are_all_recorded() -> None:
-    h, replies = _stream([0.0, 0.01, MAX_FRAME_AGE_S + 0.01, 0.02] * 6)  # stale for control, not overload
+def test_an_isolated_late_frame_is_recorded_as_stale_not_dropped() -> None:
+    h, replies = _stream([0.0, 0.01, MAX_FRAME_AGE_S + 0.01, 0.02] * 6)  # late, but the gateway is not behind
     assert [m["type"] for m in replies] == ["ack"] * 8 and _recorded(h) == list(range(24))
     assert h.conn.flow.dropped == 0 and not h.conn.flow.behind
     assert h.conn.episode.recorder._frames["scalars"].array()[:, 3].tolist() == [0, 0, 1, 0] * 6  # hand.stale
