@@ -94,6 +94,35 @@ def test_connection_without_hello_gets_hello_required_then_1008(dexlab_env, tmp_
         get_settings.cache_clear()
 
 
+def test_robot_endpoint_without_hello_gets_hello_required_then_1008(dexlab_env, monkeypatch) -> None:  # noqa: ANN001
+    from backend.config import get_settings
+    from worker.robot.server import serve_robot
+
+    monkeypatch.setenv("DEXLAB_HELLO_TIMEOUT", "0.3")
+    get_settings.cache_clear()
+
+    async def scenario() -> None:
+        stop, port = asyncio.Event(), _free_port()
+        server = asyncio.create_task(serve_robot("127.0.0.1", port, "bottle", stop))
+        try:
+            for _ in range(200):
+                try:
+                    async with connect(f"ws://127.0.0.1:{port}/v1/robot") as ws:
+                        replies, code = await _replies_until_close(ws)
+                    break
+                except OSError:
+                    await asyncio.sleep(0.05)
+            assert [r["code"] for r in replies] == ["hello_required"] and code == 1008, (replies, code)
+        finally:
+            stop.set()
+            await server
+
+    try:
+        asyncio.run(scenario())
+    finally:
+        get_settings.cache_clear()
+
+
 @pytest.mark.parametrize("via", ["hello", "header"])
 @pytest.mark.parametrize("problem", ["expired", "revoked"])
 def test_expired_or_revoked_token_is_unauthorized_saying_why(dexlab_env, via: str, problem: str) -> None:  # noqa: ANN001
