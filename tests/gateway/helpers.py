@@ -56,10 +56,11 @@ def hello(**over: Any) -> dict[str, Any]:
             "frame": "openxr", "rate_hz": 60, "token": GOOD_TOKEN, **over}
 
 
-def joints(joint_set: str = "openxr26", closure: float = 0.3) -> list[dict[str, Any]]:
+def joints(joint_set: str = "openxr26", closure: float = 0.3, palm: tuple[float, float, float] = (0.1, -0.2, -0.4)
+           ) -> list[dict[str, Any]]:
     """A plausible right hand 0.4 m in front of the headset, in the given joint set (OpenXR frame)."""
     q = np.array([0.0, 0.0, 0.0, 1.0])
-    rows = from_openxr26(joint_set, hand_rows(np.array([0.1, -0.2, -0.4]), q, closure, 0.5))
+    rows = from_openxr26(joint_set, hand_rows(np.array(palm), q, closure, 0.5))
     return [{"p": r[:3].tolist(), "q": r[3:7].tolist(), "r": float(r[7])} for r in rows]
 
 
@@ -68,6 +69,11 @@ def frame(seq: int, t_ns: int | None = None, joint_set: str = "openxr26", **over
 
     return {"type": "hand_frame", "seq": seq, "t_client_ns": t_ns or time.time_ns(),
             "hands": {"right": {"joints": joints(joint_set)}}, **over}
+
+
+def clear_frame(seq: int) -> dict[str, Any]:
+    """A right hand whose palm maps 0.3 m above the robot base: driving the robot toward it hits nothing."""
+    return {**frame(seq), "hands": {"right": {"joints": joints(palm=(0.0, 0.3, -0.4))}}}
 
 
 def run(coro: Any) -> Any:

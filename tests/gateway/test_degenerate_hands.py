@@ -22,7 +22,7 @@ from gateway.joints import FINGERS, NUM_JOINTS, PALM, THUMB
 from gateway.recorder import EpisodeRecorder
 from gateway.retarget import UnusablePose, ee_to_palm_joint, hand_command
 from gateway.robot_session import FreshFrame, RobotSession
-from tests.gateway.helpers import Harness, frame, hello, run
+from tests.gateway.helpers import Harness, clear_frame, hello, run
 
 FUZZ = settings(max_examples=300, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
@@ -130,11 +130,9 @@ def test_a_palm_flipped_half_a_turn_turns_the_robot_at_the_step_limit(session: R
 
 
 def _frame(seq: int, kind: str = "good") -> dict:
-    """A right hand 0.3 m above the robot base (clear of the table), broken as `kind` says."""
-    rows = hand_rows(np.array([0.0, 0.3, -0.4]), np.array([0.0, 0.0, 0.0, 1.0]), 0.3, 0.5)
-    f = frame(seq)
-    joints = f["hands"]["right"]["joints"] = [{"p": r[:3].tolist(), "q": r[3:7].tolist(), "r": float(r[7])}
-                                              for r in rows]
+    """A right hand clear of the table, broken as `kind` says."""
+    f = clear_frame(seq)
+    joints = f["hands"]["right"]["joints"]
     if kind == "good":
         return f
     if kind == "zero_bone":  # index proximal exactly at the index metacarpal, every documented check passes

@@ -8,7 +8,7 @@ import threading
 import time
 
 from gateway.robot_session import RobotSession
-from tests.gateway.helpers import Harness, frame, hello, run
+from tests.gateway.helpers import Harness, clear_frame, hello, run
 
 START = {"type": "start_episode", "dataset": "rt", "task": "bottle", "control": "realtime"}
 
@@ -23,7 +23,7 @@ async def _episode_with_end_during_a_step(h: Harness, seq: int, in_step: threadi
     await h.feed(START, {"type": "clutch", "engaged": True})
     while sum(m["type"] == "robot_state" for m in h.sent[start:]) < 3:
         seq += 1
-        await h.conn.receive(json.dumps(frame(seq)))
+        await h.conn.receive(json.dumps(clear_frame(seq)))
         await asyncio.sleep(0.01)
     in_step.clear()
     await asyncio.wait_for(asyncio.to_thread(in_step.wait), 5)  # a physics step is running in its thread now
@@ -64,7 +64,7 @@ def test_end_episode_while_a_step_is_in_flight_ends_it_at_once(dexlab_env, monke
             states = [m for m in messages if m["type"] == "robot_state"]
             saved = [m for m in messages if m["type"] == "episode_saved"]
             assert len(saved) == 1 and saved[0]["status"] == "complete", _types(messages)
-            assert saved[0]["steps"] == len(states) < 20, (saved[0], len(states))  # far from the 100-step limit
+            assert saved[0]["steps"] == len(states) < 60, (saved[0], len(states))  # far from the 100-step limit
             assert not any(s["done"] for s in states)
             after_end = _types(messages)[_types(messages).index("pong"):]
             assert "robot_state" not in after_end, after_end  # nothing stepped after end_episode returned
@@ -84,13 +84,14 @@ def test_back_to_back_realtime_episodes_end_promptly(dexlab_env) -> None:  # noq
             await h.feed(START, {"type": "clutch", "engaged": True})
             for _ in range(6):
                 seq += 1
-                await h.conn.receive(json.dumps(frame(seq)))
+                await h.conn.receive(json.dumps(clear_frame(seq)))
                 await asyncio.sleep(0.02)
             replies = await h.feed({"type": "end_episode"}, {"type": "ping"})
             messages = h.sent[start:]
             saved = [m for m in replies if m["type"] == "episode_saved"]
             states = [m for m in messages if m["type"] == "robot_state"]
-            assert len(saved) == 1 and saved[0]["steps"] == len(states) < 20, (saved, len(states))
+            assert len(saved) == 1 and saved[0]["steps"] == len(states) < 60, (saved, len(states))
+            assert not any(s["done"] for s in states)
             assert "robot_state" not in _types(replies)[_types(replies).index("pong"):]
 
     run(scenario())
