@@ -1,7 +1,8 @@
 """Headset clients against a real stack: the API (serving /teleop) and a gateway process, over ws:// or wss://.
 
 The WebXR page runs in headless Debian Chromium with `iwer` (npm, installed by scripts/ensure-test-tools.sh
-into tests/headsets/js/node_modules) injected by the test only; the C# protocol core runs under Mono.
+into tests/headsets/js/node_modules) injected by the test only; the C# protocol core runs under Mono
+(tests/headsets/clients.py has both).
 """
 
 from __future__ import annotations
@@ -22,9 +23,8 @@ import pytest
 
 from tests.api.conftest import auth, client  # noqa: F401 - fixtures shared with the API tests
 from tests.browser.conftest import live_server, page_for  # noqa: F401 - and with the dashboard tests
+from tests.headsets.clients import emulated_quest_page
 from tests.utils.processes import REPO_ROOT, dexlab_process, stop_process, wait_for
-
-IWER_JS = Path(__file__).parent / "js" / "node_modules" / "iwer" / "build" / "iwer.js"
 
 
 def free_port() -> int:
@@ -125,29 +125,6 @@ def stack(request: pytest.FixtureRequest, dexlab_env: dict[str, str], tmp_path: 
 
 @pytest.fixture
 def chromium_page(stack: Stack) -> Iterator[object]:
-    """A headless Chromium page with an emulated Meta Quest 3 (iwer, hands as the input mode) installed
-    before any page script runs; `page.goto('/teleop')` opens the served page."""
-    from playwright.sync_api import sync_playwright
-
-    from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS
-
-    assert IWER_JS.is_file(), "iwer is missing: run scripts/ensure-test-tools.sh"
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
-        # Chromium cannot be given a CA here: it accepts the test's self-signed certificate for page and socket.
-        context = browser.new_context(base_url=stack.api_url, ignore_https_errors=stack.cert is not None,
-                                      viewport={"width": 1200, "height": 900})
-        context.add_init_script(path=str(IWER_JS))
-        context.add_init_script("""
-          window.__xrDevice = new IWER.XRDevice(IWER.metaQuest3);
-          window.__xrDevice.primaryInputMode = 'hand';
-          window.__xrDevice.installRuntime({ forceInstall: true });""")
-        page = context.new_page()
-        page.set_default_timeout(20_000)
-        page.errors = []
-        page.on("pageerror", lambda exc: page.errors.append(str(exc)))
-        try:
-            yield page
-        finally:
-            context.close()
-            browser.close()
+    """The served page's browser: headless Chromium with an emulated Quest 3 (see tests/headsets/clients.py)."""
+    with emulated_quest_page(stack.api_url, secure=stack.cert is not None) as page:
+        yield page

@@ -4,64 +4,24 @@ as a process against a real gateway: a scripted right-hand reach in the xrhands 
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.headsets.clients import CORE, build_driver, reach_path
 from tests.headsets.conftest import Stack
-from tests.utils.processes import REPO_ROOT
-
-CORE = REPO_ROOT / "clients" / "unity" / "Runtime" / "Core"
-DRIVER = Path(__file__).parent / "csharp" / "Driver.cs"
-RATE_HZ = 60.0
 
 
 @pytest.fixture(scope="module")
 def driver_exe(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Driver.exe built from the core's sources and the console driver (C# 7.2, what mcs accepts)."""
-    assert shutil.which("mcs") and shutil.which("mono"), "Mono is missing: run scripts/ensure-test-tools.sh"
-    out = tmp_path_factory.mktemp("csharp") / "Driver.exe"
-    sources = sorted(str(p) for p in CORE.glob("*.cs"))
-    build = subprocess.run(["mcs", "-langversion:7.2", "-warnaserror+", f"-out:{out}", "-r:System.dll", *sources,
-                            str(DRIVER)], capture_output=True, text=True)
-    assert build.returncode == 0, build.stdout + build.stderr
-    return out
+    return build_driver(tmp_path_factory.mktemp("csharp"))
 
 
 def test_core_uses_no_unityengine() -> None:
     for source in CORE.glob("*.cs"):
         assert "UnityEngine" not in source.read_text().replace("No UnityEngine here", ""), source.name
-
-
-def reach_path() -> tuple[dict, np.ndarray, np.ndarray]:
-    """(script for the driver, base-frame rows of every frame (n, 26, 8) in openxr26, closure of every frame).
-
-    The palm goes from the robot's start pose 23 cm forward, left and up in 2 s, then the hand closes in 0.7 s.
-    """
-    from gateway.frames import unity_to_openxr
-    from gateway.hand_model import hand_rows
-    from gateway.headset import SIM_CALIBRATION
-    from gateway.joints import from_openxr26
-    from gateway.retarget import ee_to_palm_joint
-
-    start, end = np.array([0.30, -0.10, 0.20]), np.array([0.45, 0.05, 0.28])
-    quat = np.array([-0.7071, 0.0, 0.0, 0.7071])  # the robot's palm at reset, fingers forward
-    n_move, n_close = int(2.0 * RATE_HZ), int(0.7 * RATE_HZ)
-    base, closures, wire = [], [], []
-    for k in range(n_move + n_close):
-        u = min(1.0, k / n_move)
-        closure = 0.8 * max(0.0, (k - n_move) / n_close)
-        pos, q = ee_to_palm_joint(start + u * (end - start), quat)
-        rows = hand_rows(pos, q, closure, 0.4)
-        unity = unity_to_openxr(SIM_CALIBRATION.inverse().apply(rows))  # the same swap both ways
-        base.append(rows)
-        closures.append(closure)
-        wire.append(from_openxr26("xrhands", unity).tolist())
-    script = {"rate_hz": RATE_HZ, "calibration": SIM_CALIBRATION.as_pose(), "frames": wire}
-    return script, np.array(base), np.array(closures)
 
 
 def run_driver(exe: Path, stack: Stack, token: str, script: dict, tmp_path: Path, *extra: str) -> tuple[int, dict]:

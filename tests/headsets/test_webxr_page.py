@@ -8,63 +8,18 @@ import time
 import numpy as np
 import pytest
 
+from tests.headsets.clients import (
+    MOVE_HAND,
+    POSE,
+    REACH_END,
+    REACH_START,
+    click,
+    enter_and_calibrate,
+    open_and_connect,
+    record_reach,
+)
 from tests.headsets.conftest import Stack, free_port
 from tests.headsets.proxy import CuttableRelay
-
-# Animate an emulated hand's origin (XR world, metres) to `to` over `seconds`; resolves when there.
-MOVE_HAND = """async ([side, to, seconds]) => {
-  const hand = window.__xrDevice.hands[side];
-  const from = [hand.position.x, hand.position.y, hand.position.z];
-  const t0 = performance.now();
-  await new Promise((done) => { const id = setInterval(() => {
-    const u = Math.min(1, (performance.now() - t0) / (1000 * seconds));
-    hand.position.set(...from.map((v, k) => v + u * (to[k] - v)));
-    if (u >= 1) { clearInterval(id); done(); } }, 10); }); }"""
-POSE = "([side, pose]) => { window.__xrDevice.hands[side].poseId = pose; }"
-
-CALIBRATION_POINT = [0.1, 1.0, -0.45]  # where the right hand marks the robot base (world)
-# Base frame -> world for a hand held as iwer holds it (fingers along -z): x_base = -z, y_base = -x, z_base = y.
-REACH_START = [CALIBRATION_POINT[0] + 0.10, CALIBRATION_POINT[1] + 0.20, CALIBRATION_POINT[2] - 0.30]
-REACH_END = [REACH_START[0] - 0.15, REACH_START[1] + 0.08, REACH_START[2] - 0.15]
-
-
-def click(page, selector: str) -> None:  # noqa: ANN001
-    """Press a page control. In a session iwer's runtime overlay covers the page, so dispatch the click."""
-    page.dispatch_event(selector, "click")
-
-
-def open_and_connect(page, token: str, dataset: str, gateway: str | None = None) -> None:  # noqa: ANN001
-    page.goto("/teleop" + (f"?gateway={gateway}" if gateway else ""))
-    page.fill("#token", token)
-    page.fill("#dataset", dataset)
-    page.select_option("#task", "bottle")
-    page.click("#connect")
-
-
-def enter_and_calibrate(page) -> None:  # noqa: ANN001
-    page.wait_for_selector("body[data-link=open]")
-    page.click("#enter-xr")  # a real click: the user gesture requestSession needs
-    page.wait_for_selector("body[data-xr=on]")
-    page.evaluate(MOVE_HAND, ["right", CALIBRATION_POINT, 0.2])
-    click(page, "#calibrate")
-    click(page, "#calibrate-confirm")
-    page.wait_for_function("document.getElementById('s-cal').textContent === 'set'")
-
-
-def record_reach(page) -> int:  # noqa: ANN001
-    """Start, engage the clutch (left pinch), reach and close the right hand, label success; the episode id."""
-    page.evaluate(MOVE_HAND, ["right", REACH_START, 0.2])
-    click(page, "#start")
-    page.wait_for_selector("body[data-episode=recording]")
-    page.evaluate(POSE, ["left", "pinch"])
-    page.wait_for_selector("body[data-clutch=engaged]")
-    page.evaluate(MOVE_HAND, ["right", REACH_END, 2.0])
-    page.evaluate(POSE, ["right", "pinch"])
-    time.sleep(0.6)
-    page.evaluate(POSE, ["left", "default"])
-    click(page, "#label-success")
-    page.wait_for_function("document.body.dataset.saved !== ''", timeout=30_000)
-    return int(page.get_attribute("body", "data-saved"))
 
 
 def episode(episode_id: int) -> tuple[object, dict[str, np.ndarray]]:
