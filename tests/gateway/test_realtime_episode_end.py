@@ -95,3 +95,29 @@ def test_back_to_back_realtime_episodes_end_promptly(dexlab_env) -> None:  # noq
             assert "robot_state" not in _types(replies)[_types(replies).index("pong"):]
 
     run(scenario())
+
+
+def test_a_failing_robot_step_is_reported_and_the_episode_still_saves(dexlab_env, monkeypatch) -> None:  # noqa: ANN001
+    """A step that raises (a physics fault) is `robot_failed`, once; frames go on being recorded."""
+    original_step = RobotSession._step
+
+    async def failing(self: RobotSession, now_ns: int | None) -> None:
+        if self.step_index == 2:
+            raise RuntimeError("physics fault")
+        await original_step(self, now_ns)
+
+    monkeypatch.setattr(RobotSession, "_step", failing)
+
+    async def scenario() -> None:
+        h = Harness()
+        await h.feed(hello(), START, {"type": "clutch", "engaged": True})
+        for seq in range(1, 16):
+            await h.conn.receive(json.dumps(clear_frame(seq)))
+            await asyncio.sleep(0.03)
+        replies = await h.feed({"type": "end_episode"})
+        assert h.errors() == ["robot_failed"]
+        assert [m["step"] for m in h.sent if m["type"] == "robot_state"] == [0, 1]
+        assert replies[-1]["type"] == "episode_saved" and replies[-1]["steps"] == 2
+        assert replies[-1]["hand_frames"] == 15
+
+    run(scenario())
