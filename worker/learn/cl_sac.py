@@ -86,6 +86,23 @@ class CLSAC(SAC):
         term = self.cfg.cl_weight * cl_loss
         return (term if aux is None else aux + term), metrics
 
+    @torch.no_grad()
+    def diagnostics(self, demos: Batch) -> dict[str, float]:
+        """SAC's diagnostics plus the shortcut test: InfoNCE accuracy with random policy actions.
+
+        If the head picks the positive as often with uniform random actions as with the policy's, it
+        tells pairs apart by the state alone and the term does not constrain the action.
+        """
+        out = super().diagnostics(demos)
+        anchors = self.head(demos.obs, demos.actions)
+        for name, actions in (
+            ("policy", self.actor.sample(demos.obs)[0]),
+            ("random", torch.rand_like(demos.actions) * 2 - 1),
+        ):
+            _, accuracy = info_nce(anchors, self.head(demos.obs, actions), self.cfg.cl_temperature)
+            out[f"diag/cl_accuracy_{name}_actions"] = float(accuracy)
+        return out
+
     def _same_state_negatives(self, expert: Batch) -> torch.Tensor | None:
         """g(s_j, a_E_k) for M random other expert actions k: negatives the state alone cannot reject."""
         m, n = self.cfg.cl_same_state_negatives, expert.obs.shape[0]

@@ -94,6 +94,16 @@ class SACConfig(CommonConfig):
     """Lower clamp of the actor's log standard deviation."""
     log_std_max: float = 2.0
     """Upper clamp of the actor's log standard deviation."""
+    backup_entropy: bool = True
+    """Subtract alpha * log pi(a'|s') in the TD target (eq. 9). False (RLPD) keeps the entropy bonus out
+    of Q, so a temperature that rises during fine-tuning does not shift every value estimate."""
+    critic_layer_norm: bool = False
+    """LayerNorm on the critics' hidden layers (RLPD, IBRL): bounds Q's extrapolation off the data. Only
+    with rewards scaled to |Q| of ~1e2 (reward_scale): a normalised critic cannot reach |Q| ~ 5e4."""
+    policy_delay: int = 1
+    """Update the actor (and alpha) once every this many critic updates (TD3-style delay)."""
+    actor_grad_clip: float = 0.0
+    """Clip the actor's gradient norm to this (0 = off)."""
 
 
 @dataclass
@@ -247,6 +257,7 @@ _POSITIVE = {
     "expert_batch_size",
     "cl_hidden_sizes",
     "updates_per_step",
+    "policy_delay",
     "keep_checkpoints",
     "lr",
     "actor_lr",

@@ -19,6 +19,8 @@ from worker.learn.config import CommonConfig
 from worker.learn.demos import Demonstrations
 
 StopFn = Callable[[], bool]
+DIAGNOSTIC_BATCH = 256
+"""Demonstration transitions the collapse diagnostics are computed on at every metrics flush."""
 
 
 class Normaliser:
@@ -192,6 +194,8 @@ class OffPolicyTrainer:
                 out["diag/demo_mse"] = float(
                     (self.agent.actor.deterministic(self.demos.obs) - self.demos.actions).pow(2).mean()
                 )
+            if hasattr(self.agent, "diagnostics"):
+                out.update(self.agent.diagnostics(self.demos.sample_unique(DIAGNOSTIC_BATCH)))
         return out
 
     def policy_layers(self) -> tuple[list, str]:

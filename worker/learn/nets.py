@@ -84,10 +84,22 @@ class SquashedGaussianActor(nn.Module):
 
 
 class TwinCritic(nn.Module):
-    """n Q-networks on concat(s, a) evaluated as one batched matmul per layer; returns (n, B)."""
+    """n Q-networks on concat(s, a) evaluated as one batched matmul per layer; returns (n, B).
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] | list[int], n: int = 2):
+    ``layer_norm`` normalises every hidden layer before its ReLU (RLPD / IBRL critics): it bounds how
+    far Q extrapolates off the data, which is what the actor climbs when it starts to move.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        hidden: tuple[int, ...] | list[int],
+        n: int = 2,
+        layer_norm: bool = False,
+    ):
         super().__init__()
+        self.layer_norm = layer_norm
         dims = [obs_dim + act_dim, *hidden, 1]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
@@ -105,6 +117,8 @@ class TwinCritic(nn.Module):
             ws, bs = [w.detach() for w in ws], [b.detach() for b in bs]
         h = torch.baddbmm(bs[0], x.expand(self.n, *x.shape), ws[0])
         for w, b in zip(ws[1:], bs[1:], strict=True):
+            if self.layer_norm:
+                h = F.layer_norm(h, h.shape[-1:])
             h = torch.baddbmm(b, torch.relu_(h), w)
         return h.squeeze(-1)
 

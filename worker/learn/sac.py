@@ -25,7 +25,7 @@ class SAC:
         self.actor = SquashedGaussianActor(
             obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_min, cfg.log_std_max
         ).to(device)
-        self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden_sizes).to(device)
+        self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden_sizes, layer_norm=cfg.critic_layer_norm).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.log_alpha = torch.tensor(math.log(cfg.alpha), device=device, requires_grad=cfg.autotune)
         self.target_entropy = -float(act_dim) if cfg.target_entropy is None else cfg.target_entropy
@@ -34,6 +34,7 @@ class SAC:
         self.critic_opt = adam(self.critic.parameters(), cfg.lr)
         self.alpha_opt = adam([self.log_alpha], cfg.lr) if cfg.autotune else None
         self.needs_expert_batch = getattr(cfg, "bc_reg_weight", 0.0) > 0
+        self.critic_updates = 0
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
@@ -46,7 +47,9 @@ class SAC:
         alpha = self.log_alpha.detach().exp()
         with torch.no_grad():  # eq. (9): soft target from the target critics and a fresh next action
             next_action, next_log_prob, _ = self.actor.sample(batch.next_obs)
-            next_q = self.critic_target(batch.next_obs, next_action).min(0).values - alpha * next_log_prob
+            next_q = self.critic_target(batch.next_obs, next_action).min(0).values
+            if self.cfg.backup_entropy:
+                next_q = next_q - alpha * next_log_prob
             target = batch.rewards + self.cfg.gamma * (1.0 - batch.dones) * next_q
         q = self.critic(batch.obs, batch.actions)
         qf_loss = 0.5 * (q - target).pow(2).mean(1).sum()  # eq. (8), summed over both critics
@@ -58,7 +61,8 @@ class SAC:
             "values/q_mean": q.detach().mean(),
             "losses/alpha": alpha,
         }
-        if update_actor:
+        self.critic_updates += 1
+        if update_actor and self.critic_updates % self.cfg.policy_delay == 0:
             metrics.update(self._update_actor(batch.obs, alpha, expert))
         polyak(self.critic_target, self.critic, self.cfg.tau)
         return metrics
@@ -72,8 +76,13 @@ class SAC:
         loss, metrics = self.actor_objective(sac_term, q_pi, expert)
         self.actor_opt.zero_grad()
         loss.backward()
+        if self.cfg.actor_grad_clip > 0:
+            metrics["diag/actor_grad_norm"] = torch.nn.utils.clip_grad_norm_(
+                self.actor.parameters(), self.cfg.actor_grad_clip
+            )
         self.actor_opt.step()
         metrics["losses/actor_loss"] = loss.detach()
+        metrics["diag/entropy"] = -log_prob.detach().mean()
         if self.alpha_opt is not None:
             alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
             self.alpha_opt.zero_grad()
@@ -103,9 +112,35 @@ class SAC:
         mse = (self.actor.deterministic(expert.obs) - expert.actions).pow(2).mean()
         return weight * mse, {"losses/bc_reg_loss": mse.detach()}
 
+    @torch.no_grad()
+    def diagnostics(self, demos: Batch) -> dict[str, float]:
+        """Collapse early-warnings on demonstration states (see docs/results.md, method section).
+
+        ``q_gap``: Q(s_E, pi(s_E)) - Q(s_E, a_E) over mean|Q|; it climbing above 0 while the policy
+        drifts from the demos is the critic being exploited off the data. ``entropy_share``:
+        alpha * |log pi| over |Q| at the policy's actions, the weight of the entropy term in the actor
+        loss. ``log_std``: the mean log-std, i.e. the exploration noise the collection uses.
+        """
+        mean, log_std = self.actor(demos.obs)
+        action, log_prob, det = self.actor.sample(demos.obs)
+        q_demo = self.critic(demos.obs, demos.actions).min(0).values
+        q_det = self.critic(demos.obs, det).min(0).values
+        q_pi = self.critic(demos.obs, action).min(0).values
+        scale = q_demo.abs().mean().clamp_min(1e-6)
+        alpha = self.log_alpha.exp()
+        return {
+            "diag/q_gap": float((q_det - q_demo).mean() / scale),
+            "diag/q_demo": float(q_demo.mean()),
+            "diag/entropy_share": float((alpha * log_prob.abs()).mean() / q_pi.abs().mean().clamp_min(1e-6)),
+            "diag/log_std": float(log_std.mean()),
+            "diag/policy_entropy": float(-log_prob.mean()),
+            "diag/action_saturation": float((det.abs() > 0.99).float().mean()),
+        }
+
     def state_dict(self) -> dict:
         out = {name: getattr(self, name).state_dict() for name in self._stateful()}
         out["log_alpha"] = self.log_alpha.detach().clone()
+        out["critic_updates"] = self.critic_updates
         return out
 
     def load_state_dict(self, state: dict) -> None:
@@ -113,6 +148,7 @@ class SAC:
             getattr(self, name).load_state_dict(state[name])
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
+        self.critic_updates = int(state.get("critic_updates", 0))
 
     def _stateful(self) -> list[str]:
         names = ["actor", "critic", "critic_target", "actor_opt", "critic_opt"]
