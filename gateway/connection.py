@@ -79,6 +79,7 @@ class Connection:
     clock: Callable[[], int] = time.time_ns
     session_id: str = field(default_factory=lambda: uuid.uuid4().hex[:12])
     hello: Hello | None = None
+    token: str | None = None  # the one hello authenticated: checked again at every start_episode
     operator: str = ""
     calibration: Calibration = field(default_factory=Calibration.default)
     clutch: bool = False

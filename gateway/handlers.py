@@ -45,11 +45,12 @@ async def handle_hello(conn: Connection, msg: Hello) -> None:
     if msg.protocol.split(".")[0] != PROTOCOL_VERSION.split(".")[0]:
         raise ProtocolError("unsupported_version", f"protocol {msg.protocol!r} not supported; "
                             f"this server speaks {PROTOCOL_VERSION}", close_code=CLOSE_UNSUPPORTED)
-    operator = await conn.authenticate(conn.header_token or msg.token)
+    token = conn.header_token or msg.token
+    operator = await conn.authenticate(token)
     if operator is None:
         raise ProtocolError("unauthorized", "missing or invalid token (write scope required)",
                             close_code=CLOSE_POLICY)
-    conn.hello, conn.operator = msg, operator
+    conn.hello, conn.token, conn.operator = msg, token, operator
     conn.emit({"type": "welcome", "protocol": PROTOCOL_VERSION, "session_id": conn.session_id,
                "server_time_ns": conn.clock(),
                "limits": {"max_message_bytes": MAX_MESSAGE_BYTES, "ack_every": ACK_EVERY,
@@ -79,6 +80,8 @@ async def handle_calibrate(conn: Connection, msg: Calibrate) -> None:
 async def handle_start_episode(conn: Connection, msg: StartEpisode) -> None:
     if conn.episode is not None:
         raise ProtocolError("episode_active", "end the current episode first")
+    if await conn.authenticate(conn.token) is None:  # revoked or expired since hello: no new episodes
+        raise ProtocolError("unauthorized", "token no longer valid", close_code=CLOSE_POLICY)
     seed = msg.seed if msg.seed is not None else random.randrange(2**31)
     hello = conn.hello
     recorder = EpisodeRecorder(dataset=msg.dataset, task=msg.task, notes=msg.notes, operator=conn.operator,

@@ -149,3 +149,29 @@ def test_expired_or_revoked_token_is_unauthorized_saying_why(dexlab_env, via: st
         assert h.closed is not None and h.closed[0] == 1008
 
     asyncio.run(scenario())
+
+
+def test_token_revoked_mid_session_gets_no_new_episode(dexlab_env) -> None:  # noqa: ANN001
+    """The token is checked again at every start_episode: revoking a leaked one ends its live sessions too."""
+    from backend.db.engine import session_scope
+    from backend.db.models import Scope
+    from backend.security import create_token, revoke_token
+    from gateway.server import authenticate_token
+    from tests.gateway.helpers import Harness
+
+    with session_scope() as session:
+        row, raw = create_token(session, scope=Scope.write)
+    start = {"type": "start_episode", "dataset": "rev", "task": "bottle", "control": "none"}
+
+    async def scenario() -> None:
+        h = Harness(authenticate=authenticate_token)
+        await h.feed(hello(token=raw), start)
+        saved = await h.feed({"type": "end_episode"})
+        assert saved[-1]["type"] == "episode_saved" and h.closed is None
+        with session_scope() as session:
+            revoke_token(session, token_id=row.id)
+        replies = await h.feed(start)
+        assert [(m["type"], m.get("code")) for m in replies] == [("error", "unauthorized")], replies
+        assert "revoked" in replies[0]["message"] and h.closed[0] == 1008 and h.conn.episode is None
+
+    asyncio.run(scenario())
