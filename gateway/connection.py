@@ -38,16 +38,27 @@ class Episode:
     robot: RobotSession | None
 
 
+MAX_CLOCK_DRIFT = 2e-4  # a client clock may run this much slower than ours (a quartz's ~5e-5, with margin)
+
+
 @dataclass
 class ClockSync:
-    """Lower envelope of (server receive - client capture): frame age relative to the fastest frame."""
+    """Lower envelope of (server receive - client capture): frame age relative to the fastest frame.
+
+    The envelope may rise by MAX_CLOCK_DRIFT of the time passed, so that a client clock that runs slow
+    (0.18 s an hour at 50 ppm) never makes fresh frames look old; a real backlog grows far faster.
+    """
 
     offset_ns: int | None = None
+    at_ns: int = 0
 
     def age_s(self, t_client_ns: int, t_server_ns: int) -> float:
         diff = t_server_ns - t_client_ns
-        if self.offset_ns is None or diff < self.offset_ns:
+        if self.offset_ns is None:
             self.offset_ns = diff
+        else:
+            self.offset_ns = min(diff, self.offset_ns + int(MAX_CLOCK_DRIFT * max(0, t_server_ns - self.at_ns)))
+        self.at_ns = t_server_ns
         return (diff - self.offset_ns) / 1e9
 
 

@@ -78,3 +78,14 @@ def test_duplicates_and_errors_behind_are_still_reported_as_such() -> None:
     replies = run(scenario())
     assert [(m["type"], m.get("code")) for m in replies] == [("error", "duplicate_seq"), ("error", "invalid_message"),
                                                              ("frames_dropped", None)]
+
+
+def test_a_slow_client_clock_never_looks_like_a_backlog_but_a_backlog_does() -> None:
+    from gateway.connection import ClockSync
+
+    drifting, backlog = ClockSync(), ClockSync()
+    second = 1_000_000_000
+    ages = [drifting.age_s(int(t * second * (1 - 1e-4)), NOW + t * second) for t in range(3600)]  # 100 ppm, 1 h
+    assert max(ages) < 0.001  # without the drift allowance the last frames would be 0.36 s "old"
+    lags = [backlog.age_s(t * second // 100, NOW + t * second // 100 + t * second // 200) for t in range(100)]
+    assert lags[-1] > OVERLOAD_AGE_S * 3  # a queue growing 0.5 s per s: ages grow as fast

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 
@@ -106,8 +107,9 @@ def test_long_episode_keeps_every_frame(dexlab_env) -> None:  # noqa: ANN001
         await h.feed(msgpack.packb(hello()),
                      msgpack.packb({"type": "start_episode", "dataset": "rec", "task": "bottle", "control": "none"}))
         base = frame(0)
+        t0 = time.time_ns()  # 90 Hz capture times: frames never look older than they are
         for start in range(0, n, 300):
-            await h.feed(*(msgpack.packb({**base, "seq": i, "t_client_ns": 1000 + i})
+            await h.feed(*(msgpack.packb({**base, "seq": i, "t_client_ns": t0 + i * 11_111_111})
                            for i in range(start, start + 300)))
         saved = (await h.feed(msgpack.packb({"type": "end_episode"})))[-1]
         assert h.errors() == [] and saved["hand_frames"] == n
@@ -115,7 +117,7 @@ def test_long_episode_keeps_every_frame(dexlab_env) -> None:  # noqa: ANN001
 
     arrays = _arrays(run(scenario())["episode_id"])
     assert arrays["hand.seq"].tolist() == list(range(n))
-    assert arrays["hand.t_client_ns"].tolist() == [1000 + i for i in range(n)]
+    assert np.diff(arrays["hand.t_client_ns"]).tolist() == [11_111_111] * (n - 1)
     assert arrays["hand.right.present"].all() and arrays["hand.right.joints"].shape == (n, 26, 8)
 
 
