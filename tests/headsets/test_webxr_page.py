@@ -156,7 +156,8 @@ def press_panel_button(page, button: str) -> None:  # noqa: ANN001
 
 
 @pytest.mark.parametrize("stack", ["ws"], indirect=True)
-def test_in_headset_panel_buttons_start_end_and_label_an_episode(stack: Stack, chromium_page, make_token) -> None:  # noqa: ANN001
+def test_panel_buttons_start_end_and_label_an_episode_unless_clutched(stack: Stack, chromium_page,
+                                                                      make_token) -> None:  # noqa: ANN001
     page = chromium_page
     page.add_init_script(TIP_PROBE)
     open_and_connect(page, make_token("write"), "panel")
@@ -167,6 +168,12 @@ def test_in_headset_panel_buttons_start_end_and_label_an_episode(stack: Stack, c
     page.wait_for_function("window.__rightTip !== undefined")
     press_panel_button(page, "episode")
     page.wait_for_selector("body[data-episode=recording]")
+    page.evaluate(POSE, ["left", "pinch"])  # while the clutch is engaged the panel does nothing
+    page.wait_for_selector("body[data-clutch=engaged]")
+    press_panel_button(page, "episode")
+    assert page.get_attribute("body", "data-episode") == "recording"
+    page.evaluate(POSE, ["left", "default"])
+    page.wait_for_selector("body[data-clutch=released]")
     press_panel_button(page, "episode")
     page.wait_for_function("document.body.dataset.saved !== ''", timeout=30_000)
     press_panel_button(page, "success")

@@ -72,7 +72,7 @@ function connect(event) {
   const link = new GatewayLink($("gateway").value.trim(), {
     device: deviceId(), joint_set: "webxr25", frame: "openxr", rate_hz: 60, token });
   ui.link = link;
-  link.on("state", onLinkState)
+  link.on("state", (state) => { if (link === ui.link) onLinkState(state); })
     .on("dropped", ({ wasOpen }) => {
       if (ui.episode && wasOpen) {
         ui.interrupted = true;
@@ -210,7 +210,8 @@ function onXRFrame(time, frame) {
   if (leftPinch && !wasPinched && ui.calibrating) confirmCalibration();
   else if (!ui.calibrating && leftPinch !== ui.clutchWanted && !xr.domClutch) setClutch(leftPinch);
   if (viewer && !xr.hud.model) xr.hud.placeInFront(viewer.transform);
-  const pressed = xr.hud.press(hands.right ? hands.right.joints[9].p : null);
+  // The panel sits inside the reach: its buttons are dead while the clutch is engaged (the hand drives the robot).
+  const pressed = ui.clutchWanted ? null : xr.hud.press(hands.right ? hands.right.joints[9].p : null);
   if (pressed === "episode") (ui.episode ? endEpisode(null) : startEpisode());
   else if (pressed) endEpisode(pressed);
   syncClutch();
@@ -233,11 +234,11 @@ function render(xr, frame, viewer, time) {
   if (!viewer) return;
   if (time - xr.drawn > 100) { // the panel texture is redrawn at 10 Hz
     xr.drawn = time;
-    const s = status();
+    const s = status(), live = isOpen() && !ui.clutchWanted;
     xr.hud.draw([`link: ${s.link}   rtt ${s.rtt} ms   ${s.rate} fps`, `episode: ${s.episode}`, `robot: ${s.robot}`,
       `clutch: ${ui.clutchWanted ? "ENGAGED" : "released (pinch left)"}`, `calibration: ${s.cal}`, $("notice").textContent.slice(0, 44)],
     { episode: ui.episode ? "End" : "Start", success: "Success", failure: "Failure" },
-    { episode: isOpen(), success: isOpen() && !!(ui.episode || ui.lastSaved), failure: isOpen() && !!(ui.episode || ui.lastSaved) });
+    { episode: live, success: live && !!(ui.episode || ui.lastSaved), failure: live && !!(ui.episode || ui.lastSaved) });
   }
   xr.hud.marker = robotMarker();
   xr.hud.render(viewer.views, xr.layer);
