@@ -149,6 +149,7 @@ def worker(
 ) -> None:
     """Run a Celery worker process that executes training and evaluation jobs."""
     import os
+    import sys
     import warnings
 
     from backend.config import get_settings
@@ -166,6 +167,11 @@ def worker(
 
         warnings.filterwarnings("ignore", message="You're running the worker with superuser privileges",
                                 category=SecurityWarning)
+        # Celery writes its banner and "Warm shutdown" to the original stdout; its log lines and ours go to stderr
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
+        sys.stdout = sys.stderr
     celery_app.worker_main([*(["--quiet"] if quiet else []), "worker", "-Q", queues, "--pool", "threads", "-c",
                             str(concurrency or settings.worker_concurrency), "-n", node,
                             "--loglevel", loglevel, "--without-gossip", "--without-mingle"])

@@ -63,10 +63,24 @@ def test_up_serves_health_with_one_worker_and_stops_cleanly(dexlab_env: dict[str
 
 
 THIRD_PARTY_NOISE = ["argv[0]=", "pybullet build time", "SecurityWarning", "superuser privileges", "[config]",
-                     "-------------- ", ".> app:", "[queues]", "Nodes: "]
+                     "-------------- ", ".> app:", "[queues]", "Nodes: ", "Warm shutdown"]
 
 
 def assert_only_our_output(output: str) -> None:
     """No pybullet start-up lines, no Celery banner or root warning in a command's output."""
     found = [noise for noise in THIRD_PARTY_NOISE if noise in output]
     assert not found, f"third-party noise {found} in:\n{output[-3000:]}"
+
+
+def test_quiet_worker_keeps_its_log_lines_without_celery_noise(dexlab_env: dict[str, str], tmp_path: Path) -> None:
+    """`dexlab worker --quiet` (what `dexlab up` runs): log lines yes; banner, root warning, shutdown notice no."""
+    log = tmp_path / "worker.log"
+    worker = dexlab_process(["worker", "--quiet", "--loglevel", "INFO", "--name", "quiet@test"], dexlab_env, log)
+    try:
+        wait_for(lambda: "ready." in log.read_text() or worker.poll() is not None, timeout=60, what="worker ready")
+    finally:
+        worker.send_signal(signal.SIGTERM)
+        code = worker.wait(timeout=60)
+    output = log.read_text()
+    assert code == 0 and "quiet@test ready." in output and "INFO/MainProcess" in output, output
+    assert_only_our_output(output)
