@@ -388,6 +388,7 @@ def main() -> None:
     ap.add_argument("--flow-control", choices=("obey", "ignore"), default="obey",
                     help="Whether the clients skip frames when the gateway reports `frames_dropped`.")
     ap.add_argument("--no-floor", action="store_true", help="Skip the bare-server peer (no ratios).")
+    ap.add_argument("--rounds", type=int, default=1, help="Floor/gateway pairs per level (one line each).")
     args = ap.parse_args()
     levels = [int(c) for c in args.clients.split(",")]
     if max(levels) > MAX_CLIENTS or args.seconds > MAX_SECONDS:
@@ -404,15 +405,17 @@ def main() -> None:
               f"process(es), flow control {args.flow_control}, "
               + (f"a new episode every {args.episode_seconds:g} s" if args.episode_seconds else "one episode each"))
         for clients in levels:
-            load = os.getloadavg()
-            base = {} if args.no_floor else _level(floor_url, gateway.token, clients, *run, floor.pid,
-                                                     args.gen_procs, obey, floor=True)
-            result = _level(url, gateway.token, clients, *run, gateway.proc.pid, args.gen_procs, obey, floor=False)
-            result |= {f"floor_{k}": base.get(k) for k in FLOOR_KEYS if base}
-            if base.get("us_per_frame") and result.get("us_per_frame"):
-                result["cpu_ratio"] = round(result["us_per_frame"] / base["us_per_frame"], 2)
-            result["loadavg_before"], result["loadavg_after"] = round(load[0], 2), round(os.getloadavg()[0], 2)
-            print(json.dumps(result), flush=True)
+            for round_ in range(args.rounds):  # floor, gateway, floor, gateway, ...: the same minutes for both
+                load = os.getloadavg()
+                base = {} if args.no_floor else _level(floor_url, gateway.token, clients, *run, floor.pid,
+                                                         args.gen_procs, obey, floor=True)
+                result = _level(url, gateway.token, clients, *run, gateway.proc.pid, args.gen_procs, obey, floor=False)
+                result |= {f"floor_{k}": base.get(k) for k in FLOOR_KEYS if base}
+                if base.get("us_per_frame") and result.get("us_per_frame"):
+                    result["cpu_ratio"] = round(result["us_per_frame"] / base["us_per_frame"], 2)
+                result["round"] = round_
+                result["loadavg_before"], result["loadavg_after"] = round(load[0], 2), round(os.getloadavg()[0], 2)
+                print(json.dumps(result), flush=True)
 
 
 if __name__ == "__main__":
