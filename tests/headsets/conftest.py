@@ -59,6 +59,7 @@ def make_self_signed(directory: Path, host: str = "127.0.0.1") -> Cert:
             .add_extension(x509.SubjectAlternativeName([x509.IPAddress(ipaddress.ip_address(host)),
                                                         x509.DNSName("localhost")]), critical=False)
             .add_extension(x509.BasicConstraints(ca=True, path_length=None), critical=True)
+            .add_extension(x509.SubjectKeyIdentifier.from_public_key(key.public_key()), critical=False)
             .sign(key, hashes.SHA256()))
     paths = Cert(directory / "cert.pem", directory / "key.pem")
     paths.cert.write_bytes(cert.public_bytes(serialization.Encoding.PEM))

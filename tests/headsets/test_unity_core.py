@@ -46,7 +46,7 @@ def test_mono_client_records_a_reach_the_robot_follows(driver_exe: Path, stack: 
                                                       encoding: str) -> None:  # noqa: ANN001
     script, base, closures = reach_path()
     code, summary = run_driver(driver_exe, stack, make_token("write"), script, tmp_path, "--encoding", encoding)
-    assert code == 0, summary
+    assert code == 0, (summary, stack.log("gateway"))
     assert (summary["status"], summary["label"]) == ("complete", "success")
     assert summary["hand_frames"] >= 0.9 * len(base) and summary["robot_states"] > 20 and summary["acks"] > 10
     assert summary["rtt_ms"] > 0

@@ -39,9 +39,12 @@ public static class Driver
         return joints;
     }
 
+    static string lastDrop = "";
+
     static int Fail(string what, TeleopConnection link)
     {
-        Console.WriteLine(Json.Encode(new Dictionary<string, object> { { "error", what }, { "state", link.State.ToString() } }));
+        Console.WriteLine(Json.Encode(new Dictionary<string, object> {
+            { "error", what }, { "state", link.State.ToString() }, { "last_drop", lastDrop } }));
         link.Dispose();
         return 2;
     }
@@ -67,6 +70,7 @@ public static class Driver
         long robotStates = 0, acks = 0;
         var notices = new List<object>();
         link.StateChanged += (state, detail) => { if (state == LinkState.Refused) refusal = detail; };
+        link.Dropped += why => lastDrop = why;
         session.Message += m => {
             if (m.Type == "robot_state") Interlocked.Increment(ref robotStates);
             else if (m.Type == "ack") Interlocked.Increment(ref acks);

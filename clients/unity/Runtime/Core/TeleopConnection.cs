@@ -131,11 +131,11 @@ namespace Dexlab.Teleop
                 }
                 catch (WebSocketException e)
                 {
-                    why = e.Message;
+                    why = Describe(e);
                 }
                 catch (IOException e)
                 {
-                    why = e.Message;
+                    why = Describe(e);
                 }
                 socket = null;
                 var policyClose = ws.CloseStatus.HasValue && ws.CloseStatus.Value == WebSocketCloseStatus.PolicyViolation;
@@ -155,6 +155,14 @@ namespace Dexlab.Teleop
                 catch (OperationCanceledException) { break; }
             }
             SetState(LinkState.Closed, "");
+        }
+
+        /// <summary>An exception's message with its inner ones (a TLS failure hides inside "unable to connect").</summary>
+        static string Describe(Exception e)
+        {
+            var text = e.Message;
+            for (var inner = e.InnerException; inner != null; inner = inner.InnerException) text += ": " + inner.Message;
+            return text;
         }
 
         async Task PingLoop(ClientWebSocket ws)
