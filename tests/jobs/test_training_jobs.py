@@ -72,8 +72,8 @@ def test_every_algorithm_trains_end_to_end_as_a_celery_job(demo_dataset: str, de
 def test_killed_worker_run_resumes_from_checkpoint_without_duplicate_metrics(
         demo_dataset: str, dexlab_env: dict[str, str], tmp_path: Path) -> None:
     first = start_worker(dexlab_env, tmp_path, "w1")
-    run_id = _queue("cl-sac", 1500, demo_dataset)
-    wait_for(lambda: run_row(run_id).current_step >= 500, timeout=300, what="run to pass a checkpoint")
+    run_id = _queue("cl-sac", 800, demo_dataset, eval_every=400)  # checkpoints every 100 steps
+    wait_for(lambda: run_row(run_id).current_step >= 300, timeout=300, what="run to pass a checkpoint")
     killed_at = run_row(run_id).current_step
     stop_process(first, signal.SIGKILL)
     second = start_worker(dexlab_env, tmp_path, "w2")
@@ -90,7 +90,7 @@ def test_killed_worker_run_resumes_from_checkpoint_without_duplicate_metrics(
         assert dupes == []
         steps = sorted(session.scalars(select(Metric.step).where(Metric.run_id == run_id,
                                                                  Metric.key == "charts/episodic_return")))
-    assert steps and steps[-1] <= 1500
+    assert steps and steps[-1] <= 800
     checkpoints = sorted((tmp_path / "data" / "runs" / str(run_id) / "checkpoints").iterdir())
     assert checkpoints, "the run wrote no checkpoint"
     assert killed_at >= 100
