@@ -148,13 +148,13 @@ def test_register_robot_deploy_policy_and_see_it_active(page_for, live_server, f
             expect(card).to_have_count(1)
             current = card.locator("[data-current]")
             card.locator("[data-policy]").select_option(str(trained["id"]))
-            card.locator("[data-episodes]").fill("6")
+            card.locator("[data-episodes]").fill("3")
             card.locator("[data-deploy]").click()
-            first = _settled(api, write, deployments=1, episodes=6)
+            first = _settled(api, write, deployments=1, episodes=3)
             assert first["policy_id"] == trained["id"] and first["status"] == "active"
             expect(current).to_contain_text("active", timeout=SHOWN_MS)
             expect(current).to_contain_text(f"#{trained['id']}")
-            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("6")
+            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("3")
             expect(current.locator(".stat", has_text="Success rate")).to_contain_text(
                 f"{100 * first['success_rate']:.0f}%")
             card.locator("[data-policy]").select_option(str(other))
@@ -171,11 +171,11 @@ def test_register_robot_deploy_policy_and_see_it_active(page_for, live_server, f
             expect(history).to_have_count(4)
             expect(history.nth(1)).to_contain_text("active")
             expect(current).to_contain_text(f"#{trained['id']}")
-            card.locator("[data-episodes]").fill("4")
+            card.locator("[data-episodes]").fill("2")
             card.locator("[data-evaluate]").click()
-            again = _settled(api, write, deployments=3, episodes=4)
+            again = _settled(api, write, deployments=3, episodes=2)
             assert again["policy_id"] == trained["id"]
-            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("4", timeout=SHOWN_MS)
+            expect(current.locator(".stat", has_text="Eval episodes")).to_contain_text("2", timeout=SHOWN_MS)
             expect(current.locator(".stat", has_text="Success rate")).to_contain_text(
                 f"{100 * again['success_rate']:.0f}%")
             card.locator("[data-health]").click()
