@@ -169,6 +169,8 @@ class RobotSession:
         """Stop stepping (a step in flight completes first) and release the physics client."""
         self._stopped = True
         if self._task is not None:
-            await self._task  # ends within one control period; never cancelled mid-physics
+            if not self._lock.locked():  # between steps (sleeping): nothing in flight, stop at once
+                self._task.cancel()
+            await asyncio.wait([self._task])  # a step in flight completes first: never cancelled mid-physics
         async with self._lock:
             self.env.close()
