@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -87,8 +87,10 @@ def enter_and_calibrate(page) -> None:  # noqa: ANN001
     page.wait_for_function("document.getElementById('s-cal').textContent === 'set'")
 
 
-def record_reach(page, hold_s: float = 0.6) -> int:  # noqa: ANN001
-    """Start, engage the clutch (left pinch), reach and close the right hand, label success; the episode id."""
+def record_reach(page, hold_s: float = 0.6, during: Callable[[object], None] | None = None) -> int:  # noqa: ANN001
+    """Start, engage the clutch (left pinch), reach and close the right hand, label success; the episode id.
+
+    `during(page)` runs at the end of the reach, before the episode ends (e.g. a screenshot)."""
     previous = page.get_attribute("body", "data-saved") or ""
     page.evaluate(MOVE_HAND, ["right", REACH_START, 0.2])
     click(page, "#start")
@@ -98,6 +100,8 @@ def record_reach(page, hold_s: float = 0.6) -> int:  # noqa: ANN001
     page.evaluate(MOVE_HAND, ["right", REACH_END, 2.0])
     page.evaluate(POSE, ["right", "pinch"])
     page.wait_for_timeout(hold_s * 1000)
+    if during is not None:
+        during(page)
     page.evaluate(POSE, ["left", "default"])
     page.evaluate(POSE, ["right", "default"])
     click(page, "#label-success")

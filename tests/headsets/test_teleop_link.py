@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.browser.conftest import screenshot
 from tests.headsets.conftest import make_self_signed
 from tests.utils.processes import REPO_ROOT, dexlab_process
 
@@ -75,6 +76,7 @@ def test_dashboard_headset_page_shows_a_link_and_qr_that_open_the_teleop_page(pa
     page.goto("/#/headset")
     page.click("text=Create link")
     page.wait_for_selector("#qr svg")
+    screenshot(page, "headset-link")
     url = page.input_value("#teleop-link")
     assert "/teleop#token=dxl_" in url
     page.goto(url)

@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 
+from tests.browser.conftest import screenshot
 from tests.headsets.clients import (
     MOVE_HAND,
     POSE,
@@ -44,7 +45,7 @@ def test_page_records_a_reach_the_robot_follows(stack: Stack, chromium_page, mak
     page = chromium_page
     open_and_connect(page, make_token("write"), "webxr-demos")
     enter_and_calibrate(page)
-    episode_id = record_reach(page)
+    episode_id = record_reach(page, during=None if stack.cert else lambda p: screenshot(p, "teleop"))
 
     row, arrays = episode(episode_id)
     assert (row.status, row.label) == ("complete", "success")
