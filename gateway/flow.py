@@ -1,13 +1,15 @@
 """Flow control: a gateway that falls behind drops frames too old to matter, cheaply, and says which.
 
 Frames queue in the socket when they arrive faster than the gateway processes them, and each queued
-frame adds to every later frame's latency. While the frames it reads are older than half of
-OVERLOAD_AGE_S (`behind`: the hand_frame handler passes each accepted frame's age to `saw`), the connection first
-reads only the stamp (type, seq, t_client_ns: a few µs, the joints are skipped in C) of each frame;
-one older than OVERLOAD_AGE_S is dropped: not validated, not recorded, not acknowledged, and reported
-in a `frames_dropped` message (the first drop of a run at once, then every DROP_REPORT_EVERY drops, the
-rest when the run ends, which is always before the next `ack`). The backlog so drains at the cost of
-reading it, and a client that is told sends fewer frames (docs/protocol.md 1.10).
+frame adds to every later frame's latency. Once a frame older than half of OVERLOAD_AGE_S comes in
+(the hand_frame handler passes each accepted frame's age to `saw`), the connection first reads only the
+stamp (type, seq, t_client_ns: a few µs, the joints are skipped in C) of each frame. When frames have
+come in that old for SUSTAINED_S, the gateway is behind, and a frame older than OVERLOAD_AGE_S is
+dropped: not validated, not recorded, not acknowledged, and reported in a `frames_dropped` message (the
+first drop of a run at once, then every DROP_REPORT_EVERY drops, the rest when the run ends, which is
+always before the next `ack`). A burst of late frames from a client or network that stalled drains in
+a few ms and loses nothing; a backlog drains at the cost of reading it, and a client that is told
+sends fewer frames (docs/protocol.md 1.10).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ if TYPE_CHECKING:
     from gateway.connection import Connection
 
 DROP_REPORT_EVERY = 30
+SUSTAINED_S = 0.25  # old frames for this long: the gateway is behind (a burst of late frames drains sooner)
 
 
 class _Stamp(msgspec.Struct):
@@ -46,9 +49,9 @@ def _stamp(raw: str | bytes) -> _Stamp | None:
 
 @dataclass
 class FlowControl:
-    """One connection's drop state: the run of dropped frames not yet reported."""
+    """One connection's drop state: since when frames come in old, the run of drops not yet reported."""
 
-    behind: bool = False
+    behind_since_ns: int | None = None  # server time since which every frame read was older than half the limit
     first_seq: int = -1
     last_seq: int = -1
     count: int = 0
@@ -58,20 +61,24 @@ class FlowControl:
     @property
     def active(self) -> bool:
         """Whether `receive` must look at the next message here before decoding it."""
-        return self.behind or self.count > 0
+        return self.behind_since_ns is not None or self.count > 0
 
-    def saw(self, age_s: float) -> None:
-        """The age of a frame just accepted: look at stamps first while frames come in old."""
-        self.behind = age_s > OVERLOAD_AGE_S / 2
+    def saw(self, age_s: float, t_server_ns: int) -> None:
+        """The age of a frame read at `t_server_ns`: look at stamps first while frames come in old."""
+        if age_s <= OVERLOAD_AGE_S / 2:
+            self.behind_since_ns = None
+        elif self.behind_since_ns is None:
+            self.behind_since_ns = t_server_ns
 
     def drop(self, conn: Connection, raw: str | bytes) -> bool:
-        """True when `raw` is a frame older than OVERLOAD_AGE_S (dropped and counted); any other message
-        ends the run of drops (reported first)."""
+        """True when `raw` is a frame older than OVERLOAD_AGE_S read after SUSTAINED_S of old frames (dropped
+        and counted); any other message ends the run of drops (reported first)."""
         stamp = _stamp(raw)
         if stamp is not None and stamp.seq > conn.last_seq:
-            age = conn.sync.age_s(stamp.t_client_ns, conn.clock())
-            self.saw(age)
-            if age > OVERLOAD_AGE_S:
+            now = conn.clock()
+            age = conn.sync.age_s(stamp.t_client_ns, now)
+            self.saw(age, now)
+            if age > OVERLOAD_AGE_S and now - self.behind_since_ns >= SUSTAINED_S * 1e9:
                 if not self.count:
                     self.first_seq = stamp.seq
                 self.last_seq, self.count, self.dropped = stamp.seq, self.count + 1, self.dropped + 1

@@ -160,7 +160,7 @@ async def handle_hand_frame(conn: Connection, msg: HandFrameData) -> None:
         _check_pose(head[None], seq)
     age = conn.sync.age_s(msg.t_client_ns, t_server)
     stale = age > MAX_FRAME_AGE_S
-    conn.flow.saw(age)
+    conn.flow.saw(age, t_server)
     conn.last_seq = seq
     episode = conn.episode
     if episode is not None:

@@ -1,28 +1,32 @@
-"""Flow control: frames older than OVERLOAD_AGE_S are dropped unrecorded and reported; nothing acked is lost."""
+"""Flow control: once behind, frames older than OVERLOAD_AGE_S are dropped unrecorded and reported; nothing acked
+is lost, and a burst of late frames from a client that stalled is recorded whole."""
 
 from __future__ import annotations
 
 import msgpack
 
-from gateway.flow import DROP_REPORT_EVERY
+from gateway.connection import ClockSync
+from gateway.flow import DROP_REPORT_EVERY, SUSTAINED_S
 from gateway.protocol import MAX_FRAME_AGE_S, OVERLOAD_AGE_S
 from tests.gateway.helpers import Harness, frame, hello, run
 
 NOW = 1_800_000_000_000_000_000
+PERIOD_NS = 1_000_000_000 // 90
+OLD = OVERLOAD_AGE_S + 0.1
 
 
-def _frame(seq: int, age_s: float) -> bytes:
-    return msgpack.packb(frame(seq, t_ns=NOW - int(age_s * 1e9)))
-
-
-def _stream(ages: list[float]) -> tuple[Harness, list[dict]]:
-    """Frames 0.. with the given ages (s) on a fixed server clock, in a record-only episode."""
+def _stream(ages: list[float], period_ns: int = PERIOD_NS) -> tuple[Harness, list[dict]]:
+    """Frames 0.. read every `period_ns` of server time, each `age` (s) old, in a record-only episode."""
     async def scenario() -> tuple[Harness, list[dict]]:
         h = Harness()
-        h.conn.clock = lambda: NOW
         await h.feed(msgpack.packb(hello()), msgpack.packb({"type": "start_episode", "dataset": "d",
                                                             "task": "bottle", "control": "none"}))
-        return h, await h.feed(*(_frame(seq, age) for seq, age in enumerate(ages)))
+        replies = []
+        for seq, age in enumerate(ages):
+            now = NOW + seq * period_ns
+            h.conn.clock = lambda now=now: now
+            replies += await h.feed(msgpack.packb(frame(seq, t_ns=now - int(age * 1e9))))
+        return h, replies
 
     return run(scenario())
 
@@ -31,49 +35,56 @@ def _recorded(h: Harness) -> list[int]:
     return h.conn.episode.recorder._frames["scalars"].array()[:, 0].tolist()
 
 
-def test_a_backlog_is_dropped_reported_and_never_acknowledged() -> None:
-    old = OVERLOAD_AGE_S + 0.1
-    ages = [0.0] * 3 + [old] * 70 + [0.0] * 6  # seq 3 is read in full (it makes the gateway look), 4..72 dropped
+def _drops(replies: list[dict]) -> list[tuple[int, int, int]]:
+    return [(m["first_seq"], m["last_seq"], m["count"]) for m in replies if m["type"] == "frames_dropped"]
+
+
+def test_a_sustained_backlog_is_dropped_reported_and_never_acknowledged() -> None:
+    ages = [0.0] * 3 + [OLD] * 70 + [0.0] * 6
     h, replies = _stream(ages)
-    drops = [m for m in replies if m["type"] == "frames_dropped"]
-    assert [(m["first_seq"], m["last_seq"], m["count"]) for m in drops] == [
-        (4, 4, 1), (5, 5 + DROP_REPORT_EVERY - 1, DROP_REPORT_EVERY), (35, 64, 30), (65, 72, 8)]
-    assert all(m["max_age_s"] == OVERLOAD_AGE_S for m in drops) and h.errors() == []
+    first = 3 + -(-int(SUSTAINED_S * 1e9) // PERIOD_NS)  # old since seq 3: the gateway is behind from here
+    assert first == 26
+    assert _drops(replies) == [(26, 26, 1), (27, 26 + DROP_REPORT_EVERY, DROP_REPORT_EVERY), (57, 72, 16)]
+    assert all(m["max_age_s"] == OVERLOAD_AGE_S for m in replies if m["type"] == "frames_dropped")
     recorded = _recorded(h)
-    assert recorded == [0, 1, 2, 3, 73, 74, 75, 76, 77, 78]
-    dropped = {s for m in drops for s in range(m["first_seq"], m["last_seq"] + 1)}
-    assert not dropped & set(recorded) and dropped | set(recorded) == set(range(len(ages)))
+    assert recorded == [*range(26), *range(73, 79)] and h.errors() == []
+    assert h.conn.episode.recorder._frames["scalars"].array()[3:26, 3].all()  # recorded before: as stale
     acks = [m["last_seq"] for m in replies if m["type"] == "ack"]
-    assert acks == [2, 74, 77] and all(s in recorded for s in acks)
-    # every dropped run is reported before the ack that passes over it
+    assert acks == recorded[2::3]  # every ack is of a recorded frame ...
     order = [m["type"] for m in replies]
-    assert order.index("ack", order.index("frames_dropped")) > max(i for i, t in enumerate(order)
-                                                                   if t == "frames_dropped")
+    last_report = max(i for i, t in enumerate(order) if t == "frames_dropped")
+    assert order.index("ack", last_report) > last_report and replies[last_report + 1]["last_seq"] > 72  # ... after
+
+
+def test_a_burst_of_late_frames_from_a_stalled_client_is_recorded_whole() -> None:
+    stall = [0.33 - i * PERIOD_NS / 1e9 for i in range(30)]  # 30 frames captured during a 0.33 s stall ...
+    h, replies = _stream([0.0] * 3 + stall + [0.0] * 3, period_ns=10_000)  # ... read 10 µs apart
+    assert _drops(replies) == [] and _recorded(h) == list(range(36))
 
 
 def test_an_isolated_late_frame_is_recorded_as_stale_not_dropped() -> None:
-    h, replies = _stream([0.0, 0.01, MAX_FRAME_AGE_S + 0.01, 0.02] * 6)  # late, but the gateway is not behind
+    h, replies = _stream([0.0, 0.01, MAX_FRAME_AGE_S + 0.01, 0.02] * 6)
     assert [m["type"] for m in replies] == ["ack"] * 8 and _recorded(h) == list(range(24))
-    assert h.conn.flow.dropped == 0 and not h.conn.flow.behind
+    assert h.conn.flow.dropped == 0 and not h.conn.flow.active
     assert h.conn.episode.recorder._frames["scalars"].array()[:, 3].tolist() == [0, 0, 1, 0] * 6  # hand.stale
 
 
-def test_a_late_frame_after_a_drop_run_is_kept_when_it_is_fresh_enough() -> None:
-    old = OVERLOAD_AGE_S + 0.05
-    h, replies = _stream([0.0, old, old, OVERLOAD_AGE_S * 0.9, 0.0, 0.0])
-    assert [(m["first_seq"], m["count"]) for m in replies if m["type"] == "frames_dropped"] == [(2, 1)]
-    assert _recorded(h) == [0, 1, 3, 4, 5]  # 1 read in full (not yet behind), 3 old but under the limit
+def test_a_frame_under_the_limit_ends_nothing_but_is_kept() -> None:
+    ages = [0.0] + [OLD] * 30 + [OVERLOAD_AGE_S * 0.9, 0.0, 0.0]
+    h, replies = _stream(ages)
+    assert _drops(replies) == [(24, 24, 1), (25, 30, 6)]
+    assert _recorded(h) == [*range(24), 31, 32, 33]
 
 
 def test_duplicates_and_errors_behind_are_still_reported_as_such() -> None:
-    old = OVERLOAD_AGE_S + 0.1
-
     async def scenario() -> list[dict]:
         h = Harness()
-        h.conn.clock = lambda: NOW
         await h.feed(msgpack.packb(hello()))
-        await h.feed(_frame(0, 0.0), _frame(1, old))  # now behind
-        return await h.feed(_frame(1, old), msgpack.packb({"type": "hand_frame", "seq": "x"}), _frame(2, old))
+        h.conn.clock = lambda: NOW
+        await h.feed(msgpack.packb(frame(0, t_ns=NOW)), msgpack.packb(frame(1, t_ns=NOW - int(OLD * 1e9))))
+        h.conn.clock = lambda: NOW + int(SUSTAINED_S * 1e9)  # behind for long enough
+        return await h.feed(msgpack.packb(frame(1, t_ns=NOW)), msgpack.packb({"type": "hand_frame", "seq": "x"}),
+                            msgpack.packb(frame(2, t_ns=NOW - int(OLD * 1e9))))
 
     replies = run(scenario())
     assert [(m["type"], m.get("code")) for m in replies] == [("error", "duplicate_seq"), ("error", "invalid_message"),
@@ -81,8 +92,6 @@ def test_duplicates_and_errors_behind_are_still_reported_as_such() -> None:
 
 
 def test_a_slow_client_clock_never_looks_like_a_backlog_but_a_backlog_does() -> None:
-    from gateway.connection import ClockSync
-
     drifting, backlog = ClockSync(), ClockSync()
     second = 1_000_000_000
     ages = [drifting.age_s(int(t * second * (1 - 1e-4)), NOW + t * second) for t in range(3600)]  # 100 ppm, 1 h
