@@ -46,10 +46,11 @@ def use_private_broker(tmp: Path) -> None:
 
 
 @contextmanager
-def background_training(n: int, log_dir: Path, task: str = "bottle") -> Iterator[TrainingLoad]:
+def background_training(n: int, log_dir: Path, task: str = "bottle", nice: int = 0) -> Iterator[TrainingLoad]:
     """Start `n` workers and `n` SAC runs; yield once every run is training; cancel and stop them on exit.
 
     The database is the one this process's settings name (a private gateway's); the broker is made private.
+    `nice` lowers the workers' CPU priority beyond what `dexlab worker` sets for itself (0: as it runs).
     """
     use_private_broker(log_dir)
     from backend.db.engine import reset_engine_cache, session_scope
@@ -61,7 +62,7 @@ def background_training(n: int, log_dir: Path, task: str = "bottle") -> Iterator
     workers = [subprocess.Popen([sys.executable, "-m", "backend.cli", "worker", "-Q", "train", "-c", "1",
                                  "-n", f"bench-train-{i}@%h", "--loglevel", "WARNING"], cwd=REPO,
                                 env=dict(os.environ), stdout=open(log_dir / f"worker-{i}.log", "wb"),
-                                stderr=subprocess.STDOUT) for i in range(n)]
+                                stderr=subprocess.STDOUT, preexec_fn=lambda: os.nice(nice)) for i in range(n)]
     with session_scope() as session:
         runs = [create_training_run(session, algorithm="sac", task=task, seed=i, budget_steps=BUDGET_STEPS,
                                     name=f"background-{i}") for i in range(n)]

@@ -7,7 +7,7 @@ the same run. Success of the recorded demos is read back from the database (the 
 event), not from the headset's view.
 
     .venv/bin/python benchmarks/headset_round_trip.py --episodes 20 [--tasks bottle ball drill] [--faults] [--fast]
-        [--background-training N]
+        [--background-training N [--training-nice N]]
 
 Real time (default) streams at `--rate` Hz while the gateway steps the robot at its control rate, as a real
 operator would; `--fast` is the lock-step mode (one control step per frame). `--faults` adds the stream
@@ -57,12 +57,15 @@ def main() -> None:
     ap.add_argument("--faults", action="store_true", help="Jitter, drops, reordering and tracking loss.")
     ap.add_argument("--background-training", type=int, default=0, metavar="N",
                     help="SAC training jobs (one `dexlab worker` each) running during the measurement.")
+    ap.add_argument("--training-nice", type=int, default=0, metavar="N",
+                    help="Start those workers N nice levels lower than `dexlab worker` puts itself.")
     args = ap.parse_args()
 
     from gateway.headset import Faults, Headset, HeadsetOptions
 
     with private_gateway(prefix="dexlab-roundtrip-") as gateway, (
-            background_training(args.background_training, Path(os.environ["DEXLAB_DATA_DIR"]))
+            background_training(args.background_training, Path(os.environ["DEXLAB_DATA_DIR"]),
+                                nice=args.training_nice)
             if args.background_training else nullcontext()) as training:
         for task in args.tasks:
             steps_before = training.steps() if training else []
@@ -83,7 +86,8 @@ def main() -> None:
                 "stored": stored, "complete": complete, "headset_says_success": round(summary.success_rate, 3),
                 "frames_sent": summary.frames_sent, "errors": dict(summary.errors),
                 "seconds": round(time.perf_counter() - start, 1), "direct_seconds": round(direct_s, 1),
-                "background_training": args.background_training, "load_1min": round(os.getloadavg()[0], 2),
+                "background_training": args.background_training, "training_nice": args.training_nice,
+                "load_1min": round(os.getloadavg()[0], 2),
                 "training_steps": [b - a for a, b in zip(steps_before, training.steps() if training else [],
                                                          strict=True)],
             }), flush=True)
