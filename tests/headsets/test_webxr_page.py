@@ -52,6 +52,7 @@ def test_page_records_a_reach_the_robot_follows(stack: Stack, chromium_page, mak
     assert row.meta["joint_set"] == "webxr25" and row.meta["client_frame"] == "openxr"
     assert row.num_steps > 40 and len(arrays["hand.seq"]) > 100
     assert arrays["hand.right.present"].all() and arrays["hand.left.present"].all()
+    assert arrays["hand.head_present"].all() and arrays["hand.head"].shape[1] == 7  # the viewer pose too
     assert (arrays["hand.right.flags"] == 15).all()
     assert np.diff(arrays["hand.seq"]).min() > 0
 
@@ -68,6 +69,7 @@ def test_page_records_a_reach_the_robot_follows(stack: Stack, chromium_page, mak
     progress_hand, progress_robot = hand @ motion, robot @ motion
     assert np.corrcoef(progress_hand[engaged], progress_robot[engaged])[0, 1] > 0.9
     assert page.inner_text("#s-rtt") != "–"
+    assert page.input_value("#gateway") == stack.gateway_url  # wss:// derived for a page loaded over https
     assert page.errors == []
 
 
