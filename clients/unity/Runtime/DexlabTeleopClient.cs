@@ -22,6 +22,8 @@ namespace Dexlab.Teleop
         [Tooltip("bottle, ball or drill")]
         public string task = "bottle";
         public bool connectOnStart = true;
+        [Tooltip("Nominal hand-tracking rate sent in hello (HoloLens 2 ~30, Quest 30/60, PC headsets up to 90)")]
+        public float nominalRateHz = 60f;
 
         [Header("Operator")]
         [Tooltip("Engage the clutch while the LEFT thumb and index pinch (the right hand drives the robot)")]
@@ -56,7 +58,7 @@ namespace Dexlab.Teleop
             var device = SystemInfo.deviceUniqueIdentifier;
             link = new TeleopConnection(new TeleopOptions {
                 Url = new Uri(gatewayUrl), Token = token, Device = device.Length > 64 ? device.Substring(0, 64) : device,
-                RateHz = Mathf.Max(1, (int)Math.Round(1.0 / Time.smoothDeltaTime)) });
+                RateHz = Mathf.Max(1f, nominalRateHz) });
             session = new TeleopSession(link);
             link.StateChanged += (state, detail) => mainThread.Enqueue(() => onLinkState.Invoke(state + " " + detail));
             session.Notice += text => mainThread.Enqueue(() => onNotice.Invoke(text));

@@ -24,8 +24,7 @@ namespace UnityEngine
         public Quaternion rotation;
         public Vector3 InverseTransformPoint(Vector3 p) { return p; }
     }
-    public static class Mathf { public static int Max(int a, int b) { return Math.Max(a, b); } }
-    public static class Time { public static float smoothDeltaTime = 1f / 60; }
+    public static class Mathf { public static float Max(float a, float b) { return Math.Max(a, b); } }
     public static class SystemInfo { public static string deviceUniqueIdentifier = "stub-device"; }
     public static class SubsystemManager { public static void GetSubsystems<T>(List<T> list) { list.Clear(); } }
     public sealed class HeaderAttribute : Attribute { public HeaderAttribute(string header) { } }
