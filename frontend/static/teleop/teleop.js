@@ -114,11 +114,11 @@ function onLinkState({ state, detail }) {
 }
 
 function onGatewayError(m) {
+  ui.starting = false; // a start_episode is answered with episode_started or an error
   if (m.code === "no_calibration") {
     ui.calibration = null; store.drop("calibration");
     notice("The gateway has no stored calibration for this headset: calibrate again.", "warn");
   } else if (m.code === "episode_active" || m.code === "no_episode") {
-    ui.starting = false;
     notice(`${m.code}: ${m.message}`, "warn");
   } else if (!["unauthorized", "hello_required", "unsupported_version"].includes(m.code)) {
     notice(`gateway error ${m.code}: ${m.message}`, "warn");
