@@ -183,3 +183,16 @@ def test_panel_buttons_start_end_and_label_an_episode_unless_clutched(stack: Sta
     page.wait_for_function("document.getElementById('notice').textContent.includes('relabelled success')")
     row, _ = episode(int(page.get_attribute("body", "data-saved")))
     assert (row.status, row.label) == ("complete", "success")
+
+
+@pytest.mark.parametrize("stack", ["ws"], indirect=True)
+def test_a_refused_start_says_why_and_can_be_retried(stack: Stack, chromium_page, make_token) -> None:  # noqa: ANN001
+    page = chromium_page
+    open_and_connect(page, make_token("write"), "x" * 129)  # over the protocol's 128 characters
+    page.wait_for_selector("body[data-link=open]")
+    page.click("#start")
+    page.wait_for_function("document.getElementById('notice').textContent.includes('invalid_message')")
+    page.fill("#dataset", "retried")
+    page.wait_for_selector("#start:not([disabled])")
+    page.click("#start")
+    page.wait_for_selector("body[data-episode=recording]")
