@@ -11,9 +11,9 @@ gateway CPU per frame / floor CPU per frame. Traffic goes only to 127.0.0.1.
 accepted_fps is stored frames over the streaming window (first frame sent to last frame sent, so
 connection setup and the episode saves do not dilute it); send_lag_ms is how far the generator itself
 fell behind its schedule (a starved generator, not a slow gateway); gen_cpu_pct is the generator's
-own CPU (all its processes); stream_cpu_pct and us_per_frame are the server's CPU over the streaming
-window alone (sampled every CPU_SAMPLE_S; connection setup and episode saves left out); loadavg_* is
-the 1-minute load average.
+own CPU (all its processes); stream_cpu_pct and us_per_frame are the server's CPU from the first frame
+sent to the last ack received (sampled every CPU_SAMPLE_S; connection setup and episode saves left out),
+per frame sent; loadavg_* is the 1-minute load average.
 
 Overload. A gateway that falls behind drops frames older than its overload age and says so with
 `frames_dropped` (docs/protocol.md 1.10); the clients obey it as the protocol asks (send every 2nd,
@@ -123,7 +123,7 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, epi
     dropped: list[tuple[int, int, int]] = []
     saved: list[dict] = []
     shedding = _Shedding(obey)
-    acked, shed, lag, first, last = -1, 0, 0.0, None, None
+    acked, shed, lag, first, last, last_ack = -1, 0, 0.0, None, None, None
     gated = False
     out.update(sent_seqs=np.zeros(0, dtype=np.int64), acked=-1, latencies=np.zeros(0), ack_sent=np.zeros(0),
                episode_ids=[], dropped=[], shed=0, lag=0.0, errors=[])
@@ -143,14 +143,14 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, epi
             episodes = -(-n // per_episode)
 
             async def reader() -> None:
-                nonlocal acked
+                nonlocal acked, last_ack
                 try:
                     async for raw in ws:
                         msg = msgpack.unpackb(raw)
                         kind = msg["type"]
                         if kind == "ack":
                             now = time.monotonic()
-                            acked = msg["last_seq"]
+                            acked, last_ack = msg["last_seq"], now
                             t_sent = sent_at.pop(acked)
                             latencies.append(now - t_sent)
                             ack_sent.append(t_sent)
@@ -212,7 +212,7 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, epi
             gate.leave()
     out.update(sent_seqs=np.array(sent, dtype=np.int64), acked=acked, latencies=np.array(latencies),
                ack_sent=np.array(ack_sent), episode_ids=[m["episode_id"] for m in saved], first=first,
-               last=last, lag=lag, dropped=dropped, shed=shed)
+               last=last, last_ack=last_ack, lag=lag, dropped=dropped, shed=shed)
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -348,8 +348,11 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, epis
         disturbed |= (ack_sent >= a) & (ack_sent <= b + STALL_SETTLE_S)
     undisturbed = lat[~disturbed]
     stream = last - first  # first frame sent .. last frame sent
-    stream_cpu = sampler.between(first + STALL_SETTLE_S, last)  # past the start burst, before the saves
-    stream_frames = (counts["accepted"] + counts["frames_dropped"]) * (stream - STALL_SETTLE_S) / stream
+    # CPU from past the start burst to the last ack (a server that fell behind works on after the last send;
+    # the episode saves start about then), per frame sent in that window
+    done = max([last, *(o["last_ack"] for o in outs if o["last_ack"] is not None)])
+    stream_cpu = sampler.between(first + STALL_SETTLE_S, done)
+    stream_frames = sum(len(o["sent_seqs"]) for o in outs) * (stream - STALL_SETTLE_S) / stream
     stall_ms = [1000 * (b - a) for a, b in stalls]
 
     def pct(q: float, values: np.ndarray) -> float | None:
@@ -366,7 +369,7 @@ def _level(url: str, token: str, clients: int, rate: float, seconds: float, epis
             **counts, "clients_failed": len(failures), "failures": sorted(set(failures))[:3],
             "errors": sum(len(o["errors"]) for o in outs),
             "cpu_pct": round(100 * cpu / wall, 1), "gen_cpu_pct": round(100 * gen / wall, 1),
-            "stream_cpu_pct": round(100 * stream_cpu / (stream - STALL_SETTLE_S), 1),
+            "stream_cpu_pct": round(100 * stream_cpu / (done - first - STALL_SETTLE_S), 1),
             "us_per_frame": round(1e6 * stream_cpu / stream_frames, 1),
             "stream_s": round(stream, 2), "wall_s": round(wall, 1)}
 
