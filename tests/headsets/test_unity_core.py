@@ -54,6 +54,7 @@ def test_mono_client_records_a_reach_the_robot_follows(driver_exe: Path, stack: 
     row, arrays = stored(summary["episode_id"])
     assert row.meta["joint_set"] == "xrhands" and row.meta["client_frame"] == "unity"
     assert row.meta["device"] == "mono-driver" and len(arrays["hand.seq"]) == summary["hand_frames"]
+    assert 0 < summary["last_acked_seq"] <= arrays["hand.seq"].max()  # acks name frames the gateway holds
     # Every recorded hand (converted from Unity frame + XR Hands order, through the calibration) is one of the
     # scripted base-frame hands, joint for joint.
     recorded = arrays["hand.right.joints"][:, :, :3]

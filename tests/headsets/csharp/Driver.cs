@@ -132,7 +132,8 @@ public static class Driver
             { "hand_frames", last.GetLong("hand_frames") }, { "status", last.GetString("status") },
             { "label", last.GetString("label") }, { "rtt_ms", link.RttMs }, { "frames_sent", link.FramesSent },
             { "frames_skipped", link.FramesSkipped }, { "robot_states", Interlocked.Read(ref robotStates) },
-            { "acks", Interlocked.Read(ref acks) }, { "sessions", link.Sessions }, { "interrupted", interrupted },
+            { "acks", Interlocked.Read(ref acks) }, { "last_acked_seq", Interlocked.Read(ref session.LastAckedSeq) },
+            { "sessions", link.Sessions }, { "interrupted", interrupted },
             { "stream_hz", sent / Math.Max(seconds, 1e-3) }, { "notices", notices } };
         link.Dispose();
         run.Wait(5000);

@@ -23,6 +23,8 @@ namespace Dexlab.Teleop
         public ServerMessage LastRobotState, LastSaved, LastError;
         public TeleopPose? Calibration;
         public long EpisodesSaved;
+        /// <summary>From `ack`: every accepted frame up to this seq is in the gateway's episode buffer.</summary>
+        public long LastAckedSeq;
 
         public TeleopSession(TeleopConnection link)
         {
@@ -68,6 +70,9 @@ namespace Dexlab.Teleop
                     break;
                 case "robot_state":
                     LastRobotState = msg;
+                    break;
+                case "ack":
+                    Interlocked.Exchange(ref LastAckedSeq, msg.GetLong("last_seq"));
                     break;
                 case "episode_saved":
                     LastSaved = msg;
