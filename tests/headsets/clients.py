@@ -82,6 +82,7 @@ def enter_and_calibrate(page) -> None:  # noqa: ANN001
     page.click("#enter-xr")  # a real click: the user gesture requestSession needs
     page.wait_for_selector("body[data-xr=on]")
     page.evaluate(MOVE_HAND, ["right", CALIBRATION_POINT, 0.2])
+    page.wait_for_timeout(150)  # a few frames at rest: the page calibrates from the latest frame it read
     click(page, "#calibrate")
     click(page, "#calibrate-confirm")
     page.wait_for_function("document.getElementById('s-cal').textContent === 'set'")

@@ -10,6 +10,7 @@ import pytest
 
 from tests.browser.conftest import screenshot
 from tests.headsets.clients import (
+    CALIBRATION_POINT,
     MOVE_HAND,
     POSE,
     REACH_END,
@@ -55,6 +56,13 @@ def test_page_records_a_reach_the_robot_follows(stack: Stack, chromium_page, mak
     assert arrays["hand.head_present"].all() and arrays["hand.head"].shape[1] == 7  # the viewer pose too
     assert (arrays["hand.right.flags"] == 15).all()
     assert np.diff(arrays["hand.seq"]).min() > 0
+
+    # Calibrated at the palm, z up: the first frame (hand moved from the calibration point to the reach start)
+    # has the palm as high above the base and as far from it horizontally as the hand moved.
+    moved = np.subtract(REACH_START, CALIBRATION_POINT)
+    palm0 = arrays["hand.right.joints"][0, 0, :3]
+    assert abs(palm0[2] - moved[1]) < 0.005 and abs(np.hypot(*palm0[:2]) - np.hypot(moved[0], moved[2])) < 0.005
+    assert palm0[0] > 0.2  # ahead of the base: the fingers pointed forward at calibration
 
     engaged = arrays["event.clutch"].astype(bool)
     assert engaged.mean() > 0.8
