@@ -15,6 +15,7 @@ import ssl
 import subprocess
 import sys
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,16 +88,37 @@ def _listening(port: int) -> bool:
         return s.connect_ex(("127.0.0.1", port)) == 0
 
 
+@contextmanager
+def running_gateway(env: dict[str, str], logs: Path) -> Iterator[subprocess.Popen[bytes]]:
+    """`dexlab gateway --workers 1` on `DEXLAB_GATEWAY_PORT` of `env`, listening; stopped afterwards."""
+    port = int(env["DEXLAB_GATEWAY_PORT"])
+    gateway = dexlab_process(["gateway", "--workers", "1"], env, logs / "gateway.log")
+    try:
+        wait_for(lambda: _listening(port) or gateway.poll() is not None, timeout=60, what="the gateway")
+        assert gateway.poll() is None, (logs / "gateway.log").read_text()
+        yield gateway
+    finally:
+        stop_process(gateway)
+
+
+@pytest.fixture
+def gateway(dexlab_env: dict[str, str], tmp_path: Path) -> Iterator[Stack]:
+    """A gateway alone (ws://), for clients that need no page (`api_url` is empty)."""
+    port = free_port()
+    env = {**dexlab_env, "DEXLAB_GATEWAY_PORT": str(port)}
+    with running_gateway(env, tmp_path):
+        yield Stack("", f"ws://127.0.0.1:{port}/v1/teleop", env, None, tmp_path)
+
+
 @pytest.fixture(params=["ws", "wss"])
 def stack(request: pytest.FixtureRequest, dexlab_env: dict[str, str], tmp_path: Path) -> Iterator[Stack]:
-    """The API (uvicorn) and `dexlab gateway --workers 1`, both with TLS for `wss`."""
+    """The API (uvicorn) and a gateway, both with TLS for `wss`."""
     secure = request.param == "wss"
     api_port, gw_port = free_port(), free_port()
     cert = make_self_signed(tmp_path) if secure else None
     env = {**dexlab_env, "DEXLAB_GATEWAY_PORT": str(gw_port), "DEXLAB_API_PORT": str(api_port)}
     if cert:
         env |= {"DEXLAB_TLS_CERT": str(cert.cert), "DEXLAB_TLS_KEY": str(cert.key)}
-    gateway = dexlab_process(["gateway", "--workers", "1"], env, tmp_path / "gateway.log")
     ssl_args = ["--ssl-certfile", str(cert.cert), "--ssl-keyfile", str(cert.key)] if cert else []
     api_log = open(tmp_path / "api.log", "ab")  # noqa: SIM115 - closed after the process
     api = subprocess.Popen([sys.executable, "-m", "uvicorn", "backend.api.main:app", "--host", "127.0.0.1",
@@ -114,14 +136,12 @@ def stack(request: pytest.FixtureRequest, dexlab_env: dict[str, str], tmp_path: 
             return api.poll() is not None
 
     try:
-        wait_for(lambda: _listening(gw_port) or gateway.poll() is not None, timeout=60, what="the gateway")
-        wait_for(api_up, timeout=60, what="the API server")
-        assert gateway.poll() is None, (tmp_path / "gateway.log").read_text()
-        yield Stack(api_url, f"{ws}://127.0.0.1:{gw_port}/v1/teleop", env, cert, tmp_path)
+        with running_gateway(env, tmp_path):
+            wait_for(api_up, timeout=60, what="the API server")
+            yield Stack(api_url, f"{ws}://127.0.0.1:{gw_port}/v1/teleop", env, cert, tmp_path)
     finally:
         stop_process(api)
         api_log.close()
-        stop_process(gateway)
 
 
 @pytest.fixture

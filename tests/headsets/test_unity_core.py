@@ -24,13 +24,13 @@ def test_core_uses_no_unityengine() -> None:
         assert "UnityEngine" not in source.read_text().replace("No UnityEngine here", ""), source.name
 
 
-def run_driver(exe: Path, stack: Stack, token: str, script: dict, tmp_path: Path, *extra: str) -> tuple[int, dict]:
+def run_driver(exe: Path, gateway: Stack, token: str, script: dict, tmp_path: Path, *extra: str) -> tuple[int, dict]:
     path = tmp_path / "path.json"
     path.write_text(json.dumps(script))
-    proc = subprocess.run(["mono", str(exe), "--url", stack.gateway_url, "--token", token, "--dataset", "unity-demos",
+    proc = subprocess.run(["mono", str(exe), "--url", gateway.gateway_url, "--token", token, "--dataset", "unity-demos",
                            "--path", str(path), *extra], capture_output=True, text=True, timeout=120)
     lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
-    assert lines, proc.stdout + proc.stderr + stack.log("gateway")
+    assert lines, proc.stdout + proc.stderr + gateway.log("gateway")
     return proc.returncode, json.loads(lines[-1])
 
 
@@ -40,13 +40,12 @@ def stored(episode_id: int) -> tuple[object, dict[str, np.ndarray]]:
     return episode(episode_id)
 
 
-@pytest.mark.parametrize("stack", ["ws"], indirect=True)
 @pytest.mark.parametrize("encoding", ["msgpack", "json"])
-def test_mono_client_records_a_reach_the_robot_follows(driver_exe: Path, stack: Stack, make_token, tmp_path: Path,
+def test_mono_client_records_a_reach_the_robot_follows(driver_exe: Path, gateway: Stack, make_token, tmp_path: Path,
                                                       encoding: str) -> None:  # noqa: ANN001
     script, base, closures = reach_path()
-    code, summary = run_driver(driver_exe, stack, make_token("write"), script, tmp_path, "--encoding", encoding)
-    assert code == 0, (summary, stack.log("gateway"))
+    code, summary = run_driver(driver_exe, gateway, make_token("write"), script, tmp_path, "--encoding", encoding)
+    assert code == 0, (summary, gateway.log("gateway"))
     assert (summary["status"], summary["label"]) == ("complete", "success")
     assert summary["hand_frames"] >= 0.9 * len(base) and summary["robot_states"] > 20 and summary["acks"] > 10
     assert summary["rtt_ms"] > 0
@@ -68,15 +67,14 @@ def test_mono_client_records_a_reach_the_robot_follows(driver_exe: Path, stack: 
     assert closure[-1] - closure[:10].mean() > 0.8
 
 
-@pytest.mark.parametrize("stack", ["ws"], indirect=True)
-def test_mono_client_reconnects_after_a_drop(driver_exe: Path, stack: Stack, make_token, tmp_path: Path) -> None:  # noqa: ANN001
+def test_mono_client_reconnects_after_a_drop(driver_exe: Path, gateway: Stack, make_token, tmp_path: Path) -> None:  # noqa: ANN001
     from sqlalchemy import select
 
     from backend.db.engine import session_scope
     from backend.db.models import Episode
 
     script, _, _ = reach_path()
-    code, summary = run_driver(driver_exe, stack, make_token("write"), script, tmp_path, "--drop-after", "60")
+    code, summary = run_driver(driver_exe, gateway, make_token("write"), script, tmp_path, "--drop-after", "60")
     assert code == 0, summary
     assert summary["interrupted"] and summary["sessions"] == 2 and summary["status"] == "complete"
     assert any("aborted" in notice for notice in summary["notices"])
@@ -102,8 +100,7 @@ def test_calibration_at_the_palm_puts_the_base_there(driver_exe: Path, tmp_path:
     assert fingers[0] > 0.05 and abs(fingers[1]) < 1e-9
 
 
-@pytest.mark.parametrize("stack", ["ws"], indirect=True)
-def test_mono_client_with_a_wrong_token_is_refused(driver_exe: Path, stack: Stack, tmp_path: Path) -> None:
+def test_mono_client_with_a_wrong_token_is_refused(driver_exe: Path, gateway: Stack, tmp_path: Path) -> None:
     script, _, _ = reach_path()
-    code, summary = run_driver(driver_exe, stack, "dxl_wrong", script, tmp_path)
+    code, summary = run_driver(driver_exe, gateway, "dxl_wrong", script, tmp_path)
     assert code == 3 and summary["refused"].startswith("unauthorized")
