@@ -91,3 +91,14 @@ export function matrixToQuat(m) {
   const n = Math.hypot(x, y, z, w);
   return [x / n, y / n, z / n, w / n];
 }
+
+/** A robot-base point back in the headset world, through the inverse of `calibration` ({p: t, q: q_R}). */
+export function baseToWorld(calibration, point) {
+  const [x, y, z, w] = calibration.q, t = calibration.p;
+  const d = [0, 1, 2].map((k) => point[k] - t[k]);
+  // world = R^T (p_base - t), R the rotation of q
+  const R = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]];
+  return [0, 1, 2].map((c) => R[0][c] * d[0] + R[1][c] * d[1] + R[2][c] * d[2]);
+}

@@ -1,5 +1,5 @@
 // dexlab teleop page: stream WebXR hands (webxr25, msgpack) to the gateway, with clutch, episodes and calibration.
-import { calibrationFromPalm, PinchDetector, readHand } from "./hands.js";
+import { baseToWorld, calibrationFromPalm, PinchDetector, readHand } from "./hands.js";
 import { Hud } from "./hud.js";
 import { GatewayLink, nowNs } from "./link.js";
 
@@ -247,13 +247,7 @@ function render(xr, frame, viewer, time) {
 /** Where the robot's palm is, in the headset world (through the inverse calibration). */
 function robotMarker() {
   if (!ui.robot || !ui.calibration) return null;
-  const [x, y, z, w] = ui.calibration.q, t = ui.calibration.p;
-  const d = ui.robot.ee.p.map((v, k) => v - t[k]);
-  // world = R^T (p_base - t), with R the rotation of q
-  const R = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]];
-  const p = [0, 1, 2].map((c) => R[0][c] * d[0] + R[1][c] * d[1] + R[2][c] * d[2]);
+  const p = baseToWorld(ui.calibration, ui.robot.ee.p);
   const hold = ui.robot.hold;
   return { p, color: ui.robot.events.success ? [0.2, 0.9, 0.3, 0.9] : hold ? [0.9, 0.6, 0.1, 0.9] : [0.2, 0.6, 1.0, 0.9] };
 }
