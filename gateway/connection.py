@@ -174,6 +174,8 @@ class Connection:
             await HANDLERS[message.type](self, message)
         except Exception as exc:  # noqa: BLE001 - every failure becomes one error reply
             self._fail(from_exception(exc, seq))
+        if not self._queue.empty():  # let the writer send it now, not after every frame already buffered
+            await asyncio.sleep(0)
 
     def _fail(self, err: ProtocolError) -> None:
         self.error(err)

@@ -98,3 +98,24 @@ def test_a_slow_client_clock_never_looks_like_a_backlog_but_a_backlog_does() -> 
     assert max(ages) < 0.001  # without the drift allowance the last frames would be 0.36 s "old"
     lags = [backlog.age_s(t * second // 100, NOW + t * second // 100 + t * second // 200) for t in range(100)]
     assert lags[-1] > OVERLOAD_AGE_S * 3  # a queue growing 0.5 s per s: ages grow as fast
+
+
+def test_an_ack_is_sent_before_the_next_frame_is_read() -> None:
+    """A reader with frames already buffered does not hold its acks until it has read them all."""
+    async def scenario() -> list[tuple[int, int]]:
+        h = Harness()
+        sent_at: list[tuple[int, int]] = []  # (acked seq, last frame read when the writer sent it)
+
+        async def send(data: bytes) -> None:
+            msg = msgpack.unpackb(data)
+            if msg["type"] == "ack":
+                sent_at.append((msg["last_seq"], h.conn.last_seq))
+
+        h.conn.send = send
+        await h.feed(msgpack.packb(hello()))
+        for seq in range(9):  # back to back, as from a full socket buffer
+            await h.conn.receive(msgpack.packb(frame(seq)))
+        await h.conn.flush()
+        return sent_at
+
+    assert run(scenario()) == [(2, 2), (5, 5), (8, 8)]
