@@ -32,7 +32,11 @@ def _stream(ages: list[float], period_ns: int = PERIOD_NS) -> tuple[Harness, lis
 
 
 def _recorded(h: Harness) -> list[int]:
-    return h.conn.episode.recorder._frames["scalars"].array()[:, 0].tolist()
+    return h.conn.episode.recorder.arrays()["hand.seq"].tolist()
+
+
+def _stale(h: Harness) -> list[bool]:
+    return h.conn.episode.recorder.arrays()["hand.stale"].tolist()
 
 
 def _drops(replies: list[dict]) -> list[tuple[int, int, int]]:
@@ -48,7 +52,7 @@ def test_a_sustained_backlog_is_dropped_reported_and_never_acknowledged() -> Non
     assert all(m["max_age_s"] == OVERLOAD_AGE_S for m in replies if m["type"] == "frames_dropped")
     recorded = _recorded(h)
     assert recorded == [*range(26), *range(73, 79)] and h.errors() == []
-    assert h.conn.episode.recorder._frames["scalars"].array()[3:26, 3].all()  # recorded before: as stale
+    assert all(_stale(h)[3:26]) and not any(_stale(h)[:3])  # recorded before: as stale
     acks = [m["last_seq"] for m in replies if m["type"] == "ack"]
     assert acks == recorded[2::3]  # every ack is of a recorded frame ...
     order = [m["type"] for m in replies]
@@ -66,7 +70,7 @@ def test_an_isolated_late_frame_is_recorded_as_stale_not_dropped() -> None:
     h, replies = _stream([0.0, 0.01, MAX_FRAME_AGE_S + 0.01, 0.02] * 6)
     assert [m["type"] for m in replies] == ["ack"] * 8 and _recorded(h) == list(range(24))
     assert h.conn.flow.dropped == 0 and not h.conn.flow.active
-    assert h.conn.episode.recorder._frames["scalars"].array()[:, 3].tolist() == [0, 0, 1, 0] * 6  # hand.stale
+    assert _stale(h) == [False, False, True, False] * 6
 
 
 def test_a_frame_under_the_limit_ends_nothing_but_is_kept() -> None:
