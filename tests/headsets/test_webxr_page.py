@@ -204,3 +204,35 @@ def test_a_refused_start_says_why_and_can_be_retried(stack: Stack, chromium_page
     page.wait_for_selector("#start:not([disabled])")
     page.click("#start")
     page.wait_for_selector("body[data-episode=recording]")
+
+
+ROBOT_SAYS = "(text) => document.getElementById('s-robot').textContent.startsWith(text)"
+HANDS = "(mode) => { window.__xrDevice.primaryInputMode = mode; }"  # 'controller': both hands leave the view
+
+
+@pytest.mark.parametrize("stack", ["ws"], indirect=True)
+def test_lost_hands_hold_the_robot_and_the_page_says_why(stack: Stack, chromium_page, make_token) -> None:  # noqa: ANN001
+    page = chromium_page
+    open_and_connect(page, make_token("write"), "tracking")
+    enter_and_calibrate(page)
+    page.evaluate(MOVE_HAND, ["right", REACH_START, 0.2])
+    click(page, "#start")
+    page.wait_for_selector("body[data-episode=recording]")
+    page.keyboard.down("Space")  # the page's own clutch control keeps it engaged without hands
+    page.wait_for_function(ROBOT_SAYS, arg="engaged")
+    page.evaluate(HANDS, "controller")
+    page.wait_for_function(ROBOT_SAYS, arg="holding (tracking)")
+    page.evaluate(HANDS, "hand")
+    page.keyboard.up("Space")
+    page.evaluate(POSE, ["left", "pinch"])
+    page.wait_for_function(ROBOT_SAYS, arg="engaged")
+    page.evaluate(HANDS, "controller")  # the left hand (the dead-man pinch) goes too: the clutch releases
+    page.wait_for_function(ROBOT_SAYS, arg="holding (clutch)")
+    page.evaluate(HANDS, "hand")
+    click(page, "#end")
+    page.wait_for_function("document.body.dataset.saved !== ''", timeout=30_000)
+    _, arrays = episode(int(page.get_attribute("body", "data-saved")))
+    lost = (arrays["hand.right.flags"] == 0).all(axis=1)  # the page sent the lost right hand untracked
+    assert lost.any() and not lost[0] and not arrays["hand.left.present"].all()
+    clutch, hold = arrays["event.clutch"].astype(bool), arrays["event.hold"].astype(bool)
+    assert (clutch & ~hold).any() and (~clutch & hold).any() and (clutch & hold).any()  # followed, both holds

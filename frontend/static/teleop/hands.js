@@ -22,7 +22,7 @@ export function readHand(frame, hand, space) {
   let posed = 0;
   for (let k = 0; k < WEBXR25.length; k++) {
     const pose = frame.getJointPose(hand.get(WEBXR25[k]), space);
-    if (!pose) { joints[k] = { p: new Float64Array(3), q: new Float64Array([0, 0, 0, 1]), r: asFloat(0), flags: 0 }; continue; }
+    if (!pose) { joints[k] = UNTRACKED[k]; continue; }
     const { position: t, orientation: o } = pose.transform;
     joints[k] = { p: new Float64Array([t.x, t.y, t.z]), q: new Float64Array([o.x, o.y, o.z, o.w]),
       r: asFloat(pose.radius ?? 0), flags: pose.emulatedPosition ? VALID_NOT_TRACKED : TRACKED };
@@ -30,6 +30,10 @@ export function readHand(frame, hand, space) {
   }
   return joints[0].flags ? { joints, posed } : null;
 }
+
+/** The right hand when the runtime lost it: every joint without flags, so the robot holds at once ("tracking"). */
+export const UNTRACKED = Object.freeze(Array.from({ length: WEBXR25.length }, () =>
+  ({ p: new Float64Array(3), q: new Float64Array([0, 0, 0, 1]), r: asFloat(0), flags: 0 })));
 
 const dist = (a, b) => Math.hypot(a.p[0] - b.p[0], a.p[1] - b.p[1], a.p[2] - b.p[2]);
 

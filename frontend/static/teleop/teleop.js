@@ -1,5 +1,5 @@
 // dexlab teleop page: stream WebXR hands (webxr25, msgpack) to the gateway, with clutch, episodes and calibration.
-import { baseToWorld, calibrationFromPalm, PinchDetector, readHand } from "./hands.js";
+import { baseToWorld, calibrationFromPalm, PinchDetector, readHand, UNTRACKED } from "./hands.js";
 import { Hud } from "./hud.js";
 import { GatewayLink, nowNs } from "./link.js";
 
@@ -216,7 +216,9 @@ function onXRFrame(time, frame) {
   else if (pressed) endEpisode(pressed);
   syncClutch();
   if (ui.episode) {
-    const msg = { type: "hand_frame", seq: ++ui.seq, t_client_ns: nowNs(time), hands };
+    // A lost right hand goes out untracked rather than left out: the robot holds at once, not after the heartbeat.
+    const msg = { type: "hand_frame", seq: ++ui.seq, t_client_ns: nowNs(time),
+      hands: hands.right ? hands : { ...hands, right: { joints: UNTRACKED } } };
     if (viewer) {
       const { position: p, orientation: q } = viewer.transform;
       msg.head = { p: new Float64Array([p.x, p.y, p.z]), q: new Float64Array([q.x, q.y, q.z, q.w]) };
