@@ -30,16 +30,16 @@ def decode(raw: str | bytes) -> ClientMessage | HandFrameData:
     try:
         msg = _JSON.decode(raw) if isinstance(raw, str) else _MSGPACK.decode(raw)
     except msgspec.ValidationError as exc:
-        raise validation_error(str(exc), peek_seq(raw)) from None
+        raise _validation_error(str(exc), peek_seq(raw)) from None
     except msgspec.DecodeError as exc:
-        msg = _lenient_json(raw, exc) if isinstance(raw, str) else None
+        msg = _lenient_json(raw) if isinstance(raw, str) else None
         if msg is None:
             raise ProtocolError("invalid_format", f"not valid {'JSON' if isinstance(raw, str) else 'msgpack'}: "
                                 f"{exc}"[:200]) from None
     return hand_frames.from_struct(msg) if type(msg) is HandFrame else msg
 
 
-def _lenient_json(raw: str, exc: msgspec.DecodeError) -> ClientMessage | None:
+def _lenient_json(raw: str) -> ClientMessage | None:
     """JSON that only strict parsers refuse (the NaN and Infinity literals some encoders write), validated
     with the same strict types, so that a NaN in a pose is reported as `non_finite`; None if not JSON."""
     try:
@@ -49,10 +49,10 @@ def _lenient_json(raw: str, exc: msgspec.DecodeError) -> ClientMessage | None:
     try:
         return msgspec.convert(obj, ClientMessage)
     except msgspec.ValidationError as err:
-        raise validation_error(str(err), peek_seq(raw)) from None
+        raise _validation_error(str(err), peek_seq(raw)) from None
 
 
-def validation_error(text: str, seq: int | None = None) -> ProtocolError:
+def _validation_error(text: str, seq: int | None = None) -> ProtocolError:
     """The documented error code of a msgspec validation message (`what - at `$.path``)."""
     match = _AT.match(text)
     what, path = match["what"], match["path"]
