@@ -100,6 +100,19 @@ def test_calibration_at_the_palm_puts_the_base_there(driver_exe: Path, tmp_path:
     assert fingers[0] > 0.05 and abs(fingers[1]) < 1e-9
 
 
+def test_mono_client_sends_a_lost_right_hand_untracked_and_the_robot_holds(driver_exe: Path, gateway: Stack,
+                                                                            make_token, tmp_path: Path) -> None:  # noqa: ANN001
+    script, _, _ = reach_path()
+    code, summary = run_driver(driver_exe, gateway, make_token("write"), script, tmp_path, "--lose-right", "40:90")
+    assert code == 0, summary
+    _, arrays = stored(summary["episode_id"])
+    lost = (arrays["hand.right.flags"] == 0).all(axis=1)
+    assert 40 <= lost.sum() <= 50 and not lost[:30].any()
+    clutch, hold = arrays["event.clutch"].astype(bool), arrays["event.hold"].astype(bool)
+    assert (clutch & hold).sum() >= 15  # engaged, yet held for the ~0.8 s without a tracked hand
+    assert (clutch & ~hold)[-10:].all()  # and following again afterwards
+
+
 def test_mono_client_with_a_wrong_token_is_refused(driver_exe: Path, gateway: Stack, tmp_path: Path) -> None:
     script, _, _ = reach_path()
     code, summary = run_driver(driver_exe, gateway, "dxl_wrong", script, tmp_path)

@@ -61,6 +61,9 @@ public static class Driver
             return 0;
         }
         int dropAfter = args.ContainsKey("drop-after") ? int.Parse(args["drop-after"]) : -1;
+        // --lose-right A:B: the right hand is out of view (null) for frames A..B-1
+        var lose = args.ContainsKey("lose-right") ? args["lose-right"].Split(':') : new[] { "-1", "-1" };
+        int loseFrom = int.Parse(lose[0]), loseTo = int.Parse(lose[1]);
         var options = new TeleopOptions {
             Url = new Uri(args["url"]), Token = args["token"], Device = "mono-driver", RateHz = rate,
             Binary = !args.ContainsKey("encoding") || args["encoding"] == "msgpack" };
@@ -106,7 +109,8 @@ public static class Driver
             bool dropped = false;
             for (int k = 0; k < frames.Count; k++)
             {
-                if (session.SendHands(null, Joints((List<object>)frames[k]), null, TeleopConnection.NowNs())) sent++;
+                var right = k >= loseFrom && k < loseTo ? null : Joints((List<object>)frames[k]);
+                if (session.SendHands(null, right, null, TeleopConnection.NowNs())) sent++;
                 if (k == dropAfter && attempt == 0)
                 {
                     link.Abort();

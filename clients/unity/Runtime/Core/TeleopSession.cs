@@ -117,10 +117,15 @@ namespace Dexlab.Teleop
         /// <summary>The robot moves only while the clutch is engaged (sent with the next frame).</summary>
         public void SetClutch(bool engaged) { Volatile.Write(ref clutchWanted, engaged ? 1 : 0); }
 
-        /// <summary>Stream one tracking update (during an episode); false when it was not sent.</summary>
+        /// <summary>The right hand when tracking lost it: every joint without flags, so the robot holds at once.</summary>
+        public static readonly HandJoint[] Untracked = new HandJoint[Messages.XrHandsJointCount];
+
+        /// <summary>Stream one tracking update (during an episode); false when it was not sent. A null right hand
+        /// goes out untracked (the robot holds at once, reason `tracking`), a null left hand is left out.</summary>
         public bool SendHands(HandJoint[] left, HandJoint[] right, TeleopPose? head, long tClientNs)
         {
             if (!EpisodeActive) return false;
+            if (right == null) right = Untracked;
             var wanted = ClutchEngaged;
             if (wanted != clutchSent)
             {
