@@ -25,7 +25,7 @@ export class GatewayLink {
     this.attempt = 0;
     this.stopped = false;
     this.sessions = 0;
-    this.skipped = 0;
+    this.skipped = 0; // hand frames not sent because the socket was backed up
   }
 
   on(type, fn) { (this.handlers.get(type) || this.handlers.set(type, []).get(type)).push(fn); return this; }

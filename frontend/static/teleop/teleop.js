@@ -13,7 +13,7 @@ const store = {
 // --- state ------------------------------------------------------------------------------------------------
 const ui = {
   link: null,
-  episode: null,        // {started: ms, control_hz} while an episode runs
+  episode: null,        // {started: ms} while an episode runs
   starting: false,
   lastSaved: null,      // the episode_saved just received (labels now relabel it)
   robot: null,          // latest robot_state
@@ -91,7 +91,7 @@ function connect(event) {
     })
     .on("calibrated", (m) => { ui.calibration = m.transform; store.set("calibration", JSON.stringify(m.transform)); })
     .on("episode_started", (m) => {
-      ui.episode = { started: performance.now(), control_hz: m.control_hz, seed: m.seed };
+      ui.episode = { started: performance.now() };
       ui.starting = false; ui.lastSaved = null; ui.clutchSent = false; ui.robot = null;
       notice(`Episode started (${m.task}, seed ${m.seed}). Pinch with your left hand to move the robot.`);
     })
@@ -264,7 +264,8 @@ function status() {
   const episode = ui.episode ? `recording ${((now - ui.episode.started) / 1000).toFixed(1)} s, step ${r ? r.step : 0}`
     : ui.lastSaved ? `#${ui.lastSaved.episode_id} ${ui.lastSaved.status} (${ui.lastSaved.label})` : ui.starting ? "starting…" : "–";
   return { link: ui.link ? ui.link.state : "offline", rtt: ui.link && ui.link.rttMs !== null ? ui.link.rttMs.toFixed(1) : "–",
-    rate: ui.xr ? String(ui.sentTimes.length) : "–", episode, robot,
+    rate: !ui.xr ? "–" : `${ui.sentTimes.length}${ui.link?.skipped ? ` (${ui.link.skipped} skipped)` : ""}`,
+    episode, robot,
     cal: ui.calibrating ? "waiting for confirm" : ui.calibration ? "set" : "default (world origin = base)" };
 }
 
