@@ -126,6 +126,9 @@ class BCSACConfig(SACConfig):
     """Adam learning rate of the actor in Phase 2 (None = lr). Adam's first steps move every weight by
     ~lr whatever the gradient, so 7.3e-4 right after BC shifts the cloned policy (demo MSE 0.001 -> 0.03
     within two updates on BottleGrasp); fine-tuning wants a smaller one."""
+    actor_lr_decay: bool = False
+    """Decay the actor's learning rate linearly to 0 over the run's env steps, so the final policy (the
+    one evaluated and deployed) settles instead of still taking full-size steps on a noisy dQ/da."""
     bc_reg_weight: float = 0.0
     """Weight of a TD3+BC-style MSE to the demo actions in the actor loss (0 = off, as in the paper)."""
     expert_batch_size: int = 256
@@ -237,14 +240,43 @@ _FAST = {
     "total_env_steps": 30_000,
     "eval_every": 5_000,
     "eval_episodes": 20,
-    # BC+SAC / CL-SAC fine-tuning (deviations from the paper, measured on BottleGrasp, 15 demos): with
-    # log-std -1 the BC policy's stochastic rollouts succeed 0/10 (deterministic 4/10; -3: 2/10 with
-    # raw noise, 60-100% in the runner's collection), and actor lr 7.3e-4 moves the cloned policy in
-    # Adam's first steps.
+    # Rewards / 100 (finetune.md Stage A): |Q| ~ 1e2 instead of 5e4, so a LayerNorm critic can fit it
+    # and fixed-size terms (InfoNCE, BC regulariser, entropy) keep a meaning beside Q.
+    "reward_scale": 0.01,
+}
+_FAST_SAC_FAMILY = {
+    # RLPD-style critics: LayerNorm bounds Q's extrapolation off the data; no entropy in the backup.
+    "critic_layer_norm": True,
+    "backup_entropy": False,
+}
+_FAST_FINETUNE = {
+    # BC+SAC / CL-SAC fine-tuning, each measured on BottleGrasp with 15 demos (docs/results.md, method):
+    # - a fixed, small temperature: auto-alpha toward -|A| = -8 cannot be met by a BC-precise actor
+    #   (log-std -3 has entropy ~ -13) and raises alpha ~lr per update until noise wipes the grasp;
+    "autotune": False,
+    "alpha": 0.001,
+    # - the cloned policy explores with log-std -3 (raw -1 makes stochastic rollouts fail), its noise
+    #   never above log-std -1.5, and the actor moves slowly (Adam's first steps at 7.3e-4 shift BC);
     "init_log_std": -3.0,
+    "log_std_max": -1.5,
     "actor_lr": 3e-5,
+    "policy_delay": 2,
+    # - half of every batch from the demonstrations (RLPD symmetric sampling), and a TD3+BC anchor on
+    #   the demo actions: without it the actor drifts off the demos within ~1k updates (0.6 -> 0.0).
+    "demo_ratio": 0.5,
+    "bc_reg_weight": 2.5,
+}
+_FAST_BY_ALGO: dict[str, dict[str, Any]] = {
+    "sac": {**_FAST_SAC_FAMILY, "alpha": 0.01},
+    "bc-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE},
+    # same-state negatives make the InfoNCE term action-sensitive (the paper's form is state-only)
+    "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8},
+    "awac": {"demo_ratio": 0.5},
 }
 PRESET_VALUES: dict[str, dict[str, Any]] = {"paper": _PAPER, "fast": _FAST}
+"""Values every algorithm with the field takes under the preset."""
+PRESET_ALGO_VALUES: dict[str, dict[str, dict[str, Any]]] = {"paper": {}, "fast": _FAST_BY_ALGO}
+"""Values one algorithm takes under the preset, on top of PRESET_VALUES."""
 
 _POSITIVE = {
     "batch_size",
@@ -316,6 +348,7 @@ def resolve_config(algo: str, preset: str = "fast", overrides: dict | None = Non
     names = [f.name for f in dataclasses.fields(cls)]
     values: dict[str, Any] = {f.name: getattr(cls(), f.name) for f in dataclasses.fields(cls)}
     values.update({k: v for k, v in PRESET_VALUES[preset].items() if k in values})
+    values.update(PRESET_ALGO_VALUES[preset].get(algo, {}))
     overrides = dict(overrides or {})
     overrides.pop("algorithm", None)
     overrides.pop("preset", None)

@@ -170,6 +170,8 @@ class OffPolicyTrainer:
             action = self.agent.act(torch.as_tensor(obs, device=self.device).unsqueeze(0))[0].cpu().numpy()
         obs, next_obs, reward, terminated, truncated = self.stepper.step(action)
         self.replay.add(obs, action, reward * cfg.reward_scale, next_obs, terminated)
+        if getattr(cfg, "actor_lr_decay", False):
+            self.agent.set_actor_lr_fraction(1.0 - step / self.total_steps)
         if step + 1 >= cfg.learning_starts:
             for _ in range(cfg.updates_per_step):
                 self._update()

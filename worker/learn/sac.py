@@ -36,6 +36,10 @@ class SAC:
         self.needs_expert_batch = getattr(cfg, "bc_reg_weight", 0.0) > 0
         self.critic_updates = 0
 
+    def set_actor_lr_fraction(self, fraction: float) -> None:
+        """Scale the actor's learning rate to ``fraction`` of actor_lr (the head's, if any, stays)."""
+        self.actor_opt.param_groups[0]["lr"] = self.actor_lr * fraction
+
     @torch.no_grad()
     def act(self, obs: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
         return self.actor.deterministic(obs) if deterministic else self.actor.sample(obs)[0]

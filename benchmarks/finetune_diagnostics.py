@@ -1,0 +1,209 @@
+"""Fine-tuning diagnostics (docs/results.md, method section): what makes BC -> SAC collapse, measured.
+
+Runs without the database or Celery, on scripted-expert demonstrations (the same expert the simulated
+headset streams), so every figure of the method section can be rerun on any machine:
+
+    python benchmarks/finetune_diagnostics.py reward-audit --task bottle          # D0: returns by reward term
+    python benchmarks/finetune_diagnostics.py bc-stability --task bottle --seeds 0,1,2   # D5
+    python benchmarks/finetune_diagnostics.py shortcut --task bottle              # D7: InfoNCE shortcut
+    python benchmarks/finetune_diagnostics.py run --algo cl-sac --seed 42 --steps 10000 \\
+        --set '{"bc_reg_weight": 0}' --out benchmarks/results/finetune/cl-sac-nobc-42.jsonl
+
+``run`` trains with the ``fast`` preset plus ``--set`` overrides and writes every logged metric (the
+``diag/`` collapse diagnostics included) as JSON lines, one per flush, evaluations included.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import tempfile
+import time
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+
+from worker.jobs.expert_dataset import rollout_expert  # noqa: E402
+from worker.learn.bc import pretrain  # noqa: E402
+from worker.learn.config import config_object, resolve_config  # noqa: E402
+from worker.learn.demos import Demonstrations  # noqa: E402
+from worker.learn.loops import Normaliser, demo_buffer  # noqa: E402
+from worker.learn.nets import SquashedGaussianActor  # noqa: E402
+
+EVAL_SEED = 1_000_000
+"""Evaluation episodes reset from this seed on, as the runner's evaluations of a run with seed 0."""
+TERMS = ("dist", "smooth", "succ", "pose")
+
+
+def expert_demos(task: str, n: int) -> Demonstrations:
+    """The first ``n`` successful scripted-expert episodes from seed 0 on."""
+    episodes, seed = [], 0
+    while len(episodes) < n:
+        arrays, ok = rollout_expert(task, seed)
+        seed += 1
+        if ok:
+            episodes.append(arrays)
+    return Demonstrations.from_episode_arrays(episodes)
+
+
+def cloned_actor(demos: Demonstrations, updates: int, seed: int) -> SquashedGaussianActor:
+    """The BC phase of BC+SAC / CL-SAC under the fast preset."""
+    torch.manual_seed(seed)
+    cfg = config_object(resolve_config("bc", "fast"))
+    actor = SquashedGaussianActor(20, 8, cfg.hidden_sizes)
+    pretrain(actor, demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu")), updates, cfg.bc_lr, cfg.batch_size)
+    return actor
+
+
+def rollouts(env, policy, episodes: int) -> dict[str, float]:
+    """Mean return, return per reward term, success / collision / contact rates and length."""
+    rows = []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=EVAL_SEED + ep)
+        row = dict.fromkeys(("return", *TERMS, "success", "collision", "contact", "length"), 0.0)
+        done = False
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            done = terminated or truncated
+            row["return"] += reward
+            row["length"] += 1
+            for term in TERMS:
+                row[term] += info[f"reward/{term}"]
+            for event in ("success", "collision", "contact"):
+                row[event] = max(row[event], float(info[event]))
+        rows.append(row)
+    return {k: round(float(np.mean([r[k] for r in rows])), 3) for k in rows[0]}
+
+
+def deterministic(actor: SquashedGaussianActor, rng: np.random.Generator, sigma: float = 0.0):
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            a = actor.deterministic(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy()
+        return np.clip(a + rng.normal(0.0, sigma, a.shape), -1, 1).astype(np.float32) if sigma else a
+
+    return act
+
+
+def reward_audit(args: argparse.Namespace) -> None:
+    """D0: does the reward make avoiding the object pay more than trying? (no training beyond BC)"""
+    import worker.sim
+
+    demos = expert_demos(args.task, args.demos)
+    actor = cloned_actor(demos, args.bc_updates, args.seed)
+    env, rng = worker.sim.make_env(args.task), np.random.default_rng(args.seed)
+    print(json.dumps({"policy": "expert demos", "return": float(demos.rewards.sum() / demos.n_episodes)}))
+    print(json.dumps({"policy": "zero action", **rollouts(env, lambda o: np.zeros(8, np.float32), args.episodes)}))
+    for sigma in (0.0, 0.02, 0.05, 0.1, 0.2):
+        print(json.dumps({"policy": f"BC + N(0, {sigma}^2)", **rollouts(env, deterministic(actor, rng, sigma),
+                                                                         args.episodes)}), flush=True)
+    uniform = rollouts(env, lambda o: rng.uniform(-1, 1, 8).astype(np.float32), args.episodes)
+    print(json.dumps({"policy": "uniform random", **uniform}))
+
+
+def bc_stability(args: argparse.Namespace) -> None:
+    """D5: closed-loop success of BC checkpoints over seeds (train MSE keeps falling)."""
+    import worker.sim
+
+    demos = expert_demos(args.task, args.demos)
+    env = worker.sim.make_env(args.task)
+    checkpoints = sorted(int(c) for c in args.checkpoints.split(","))
+    for seed in (int(s) for s in args.seeds.split(",")):
+        torch.manual_seed(seed)
+        cfg = config_object(resolve_config("bc", "fast"))
+        actor = SquashedGaussianActor(20, 8, cfg.hidden_sizes)
+        buf, done = demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu")), 0
+        for upto in checkpoints:
+            pretrain(actor, buf, upto - done, cfg.bc_lr, cfg.batch_size)
+            done = upto
+            with torch.no_grad():
+                mse = float((actor.deterministic(buf.obs) - buf.actions).pow(2).mean())
+            result = rollouts(env, deterministic(actor, np.random.default_rng(0)), args.episodes)
+            print(json.dumps({"seed": seed, "bc_updates": upto, "train_mse": round(mse, 5),
+                              "success": result["success"], "collision": result["collision"]}), flush=True)
+
+
+def shortcut(args: argparse.Namespace) -> None:
+    """D7: after joint training, does the projection head tell policy from random actions?"""
+    from worker.learn.cl_sac import CLSAC
+
+    demos = expert_demos(args.task, args.demos)
+    buf = demo_buffer(demos, Normaliser(), 0.01, torch.device("cpu"))
+    for negatives in (0, 8):
+        torch.manual_seed(args.seed)
+        cfg = config_object(resolve_config("cl-sac", "fast", {"cl_same_state_negatives": negatives}))
+        agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
+        pretrain(agent.actor, buf, args.bc_updates, cfg.bc_lr, cfg.batch_size)
+        agent.actor.reset_log_std(cfg.init_log_std)
+        for _ in range(args.updates):
+            agent.update(buf.sample(cfg.batch_size), buf.sample_unique(cfg.expert_batch_size))
+        diag = agent.diagnostics(buf.sample_unique(cfg.expert_batch_size))
+        keys = ("diag/cl_accuracy_policy_actions", "diag/cl_accuracy_random_actions")
+        print(json.dumps({"same_state_negatives": negatives, "updates": args.updates,
+                          **{k.split("/")[1]: round(diag[k], 3) for k in keys}}), flush=True)
+
+
+class _JsonlHooks:
+    def __init__(self, out: pathlib.Path):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        self.file = out.open("w")
+
+    def log_metrics(self, step: int, metrics: dict[str, float]) -> None:
+        self.file.write(json.dumps({"step": step, **metrics}) + "\n")
+        self.file.flush()
+        if "eval/success_rate" in metrics:
+            print(json.dumps({"step": step, "eval_success": metrics["eval/success_rate"],
+                              "demo_mse": round(metrics.get("diag/demo_mse", float("nan")), 5)}), flush=True)
+
+    def progress(self, done: int, total: int) -> None: ...
+
+    def should_stop(self) -> bool:
+        return False
+
+    def on_checkpoint(self, step: int, path: pathlib.Path) -> None: ...
+
+
+def run(args: argparse.Namespace) -> None:
+    """One training run outside Celery, every metric to ``--out`` as JSON lines."""
+    from worker.learn.runner import run_training
+
+    demos = expert_demos(args.task, args.demos)
+    config = {"preset": "fast", "checkpoint_every": 0, "total_env_steps": args.steps, "eval_every": args.eval_every,
+              "eval_episodes": args.eval_episodes, **json.loads(args.set)}
+    start = time.monotonic()
+    result = run_training(algo=args.algo, task=args.task, config=config, seed=args.seed, demos=demos,
+                          hooks=_JsonlHooks(pathlib.Path(args.out)), checkpoint_dir=pathlib.Path(tempfile.mkdtemp()),
+                          device="cpu")
+    print(json.dumps({"algo": args.algo, "seed": args.seed, "wall_s": round(time.monotonic() - start),
+                      "evaluations": [(e["step"], e["success_rate"]) for e in result.evaluations]}))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in ("reward-audit", "bc-stability", "shortcut", "run"):
+        p = sub.add_parser(name)
+        p.add_argument("--task", default="bottle")
+        p.add_argument("--demos", type=int, default=15)
+        p.add_argument("--seed", type=int, default=0)
+        p.add_argument("--episodes", type=int, default=20)
+        p.add_argument("--bc-updates", type=int, default=3000)
+    sub.choices["bc-stability"].add_argument("--seeds", default="0,1,2")
+    sub.choices["bc-stability"].add_argument("--checkpoints", default="500,1000,2000,3000")
+    sub.choices["shortcut"].add_argument("--updates", type=int, default=1000)
+    p = sub.choices["run"]
+    p.add_argument("--algo", default="cl-sac")
+    p.add_argument("--steps", type=int, default=10_000)
+    p.add_argument("--eval-every", type=int, default=2_000)
+    p.add_argument("--eval-episodes", type=int, default=20)
+    p.add_argument("--set", default="{}", help="JSON config overrides on top of the fast preset")
+    p.add_argument("--out", required=True)
+    args = parser.parse_args()
+    {"reward-audit": reward_audit, "bc-stability": bc_stability, "shortcut": shortcut, "run": run}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()
