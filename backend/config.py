@@ -58,6 +58,10 @@ class Settings(BaseSettings):
     )
     max_run_attempts: int = Field(default=3, description="How often a run is started before it is marked failed.")
     worker_concurrency: int = Field(default=1, description="Tasks one `dexlab worker` runs at once.")
+    worker_nice: int = Field(
+        default=10, ge=0, le=19,
+        description="Niceness a `dexlab worker` adds to itself: teleop and the API keep the CPU over training.",
+    )
     cors_origins: list[str] = Field(default_factory=list, description="Allowed CORS origins (off by default).")
     tls_cert: Path | None = Field(
         default=None, description="PEM certificate (chain): serve the API over https and the gateway over wss.",

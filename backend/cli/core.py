@@ -162,6 +162,8 @@ def worker(
     from worker.celery_app import app as celery_app
 
     node = name or f"worker-{os.getpid()}@%h"
+    # training is CPU-bound for minutes; a realtime teleop loop on the same host must not wait behind it
+    os.nice(settings.worker_nice)
     if quiet:  # JSON-only content, so running as root (a container) is safe: Celery's warning is noise here
         from celery.exceptions import SecurityWarning
 

@@ -1,0 +1,32 @@
+"""`dexlab worker` lowers its own CPU priority, so a realtime teleop loop on the same host stays ahead of training.
+
+(docs/benchmarks.md: with two training jobs beside the simulated headset, realtime demos fell to 63% success
+with workers at the gateway's priority and stayed at 100% with them 10 nice levels lower.)
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from tests.utils.processes import start_worker, stop_process
+
+
+def _nice(pid: int) -> int:
+    return os.getpriority(os.PRIO_PROCESS, pid)
+
+
+def test_worker_runs_ten_nice_levels_below_its_parent(dexlab_env: dict[str, str], tmp_path: Path) -> None:
+    worker = start_worker(dexlab_env, tmp_path, "nice")
+    try:
+        assert _nice(worker.pid) == min(_nice(0) + 10, 19)
+    finally:
+        stop_process(worker)
+
+
+def test_worker_nice_zero_keeps_the_parents_priority(dexlab_env: dict[str, str], tmp_path: Path) -> None:
+    worker = start_worker({**dexlab_env, "DEXLAB_WORKER_NICE": "0"}, tmp_path, "plain")
+    try:
+        assert _nice(worker.pid) == _nice(0)
+    finally:
+        stop_process(worker)
