@@ -41,6 +41,8 @@ def base_env(tmp_path: Path) -> dict[str, str]:
         "DEXLAB_HEARTBEAT_INTERVAL": "0.5",
         "DEXLAB_HEARTBEAT_TIMEOUT": "3",
         "DEXLAB_BROKER_VISIBILITY_TIMEOUT": "5",
+        # workers at the suite's priority: their 3-s heartbeats and 5-s cancels must not starve on a busy host
+        "DEXLAB_WORKER_NICE": "0",
     }
 
 
