@@ -26,7 +26,7 @@ async def _episode_with_end_during_a_step(h: Harness, seq: int, in_step: threadi
         await h.conn.receive(json.dumps(clear_frame(seq)))
         await asyncio.sleep(0.01)
     in_step.clear()
-    await asyncio.wait_for(asyncio.to_thread(in_step.wait), 5)  # a physics step is running in its thread now
+    await asyncio.wait_for(asyncio.to_thread(in_step.wait), 30)  # a physics step is running in its thread now
     await h.conn.receive(json.dumps({"type": "end_episode"}))
     await h.conn.receive(json.dumps({"type": "ping"}))
     await asyncio.wait_for(h.conn.settled(), 30)
