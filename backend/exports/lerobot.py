@@ -48,7 +48,7 @@ def _fps(episodes: list[ExportEpisode]) -> int:
     rates = sorted({ep.control_hz for ep in episodes})
     if len(rates) > 1 or rates[0] != int(rates[0]):
         raise ValueError(f"a LeRobot dataset has one integer fps; these episodes ran at {rates} Hz "
-                         "(export them separately with --labels or from separate datasets)")
+                         "(keep episodes of different control rates in separate datasets)")
     return int(rates[0])
 
 
