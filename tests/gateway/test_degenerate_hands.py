@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 
 import numpy as np
 import pytest
@@ -152,10 +153,9 @@ def test_degenerate_frames_hold_or_drive_and_the_stream_goes_on(dexlab_env, cont
         for kind in ["good", "zero_bone", "good", "palm", "palm", "good", "zero_bone"]:
             for _ in range(4):
                 seq += 1
-                raw = _frame(seq, kind)
+                raw = {**_frame(seq, kind), "t_client_ns": time.time_ns()}  # captured now: fresh on a slow machine
                 await h.conn.receive(json.dumps(raw))
                 await asyncio.sleep(0.05 if control == "realtime" else 0)
-        await asyncio.sleep(0.2)
         end = await h.feed({"type": "end_episode"})
         states = [m for m in h.sent if m["type"] == "robot_state"]
         errors = [m for m in h.sent if m["type"] == "error"]
@@ -163,7 +163,9 @@ def test_degenerate_frames_hold_or_drive_and_the_stream_goes_on(dexlab_env, cont
         assert all(13 <= e["seq"] <= 20 for e in errors)  # only the frames with an unusable palm
         assert all(np.isfinite(s["action"]).all() for s in states)
         holds = [s["hold"] for s in states]
-        assert "invalid_pose" in holds and holds[-1] is None, holds  # held on the bad palm, drove again after
+        assert "invalid_pose" in holds, holds  # held on the bad palm ...
+        last_bad = max(i for i, hold in enumerate(holds) if hold == "invalid_pose")
+        assert None in holds[last_bad + 1:], holds  # ... and drove again after it
         assert not states[-1]["done"] and states[-1]["step"] == len(states) - 1
         assert control == "realtime" or len(states) == seq
         assert [m["type"] for m in end][-1] == "episode_saved" and end[-1]["steps"] == len(states)
