@@ -69,14 +69,6 @@ def check_token(session: Session, raw_token: str | None, required: Scope = Scope
     return row
 
 
-def authenticate(session: Session, raw_token: str | None, required: Scope = Scope.read) -> ApiToken | None:
-    """The live token row when `raw_token` is valid and its scope covers `required`, else None."""
-    try:
-        return check_token(session, raw_token, required)
-    except TokenRefused:
-        return None
-
-
 def list_tokens(session: Session) -> list[ApiToken]:
     """Every token, newest first (revoked and expired ones included)."""
     return list(session.scalars(select(ApiToken).order_by(ApiToken.id.desc())))

@@ -5,7 +5,14 @@ from __future__ import annotations
 from sqlalchemy import select
 
 from backend.db.models import ApiToken, Scope
-from backend.security import authenticate, create_token
+from backend.security import TokenRefused, check_token, create_token
+
+
+def _accepted(session, raw: str | None, scope: Scope) -> bool:  # noqa: ANN001
+    try:
+        return check_token(session, raw, scope) is not None
+    except TokenRefused:
+        return False
 
 
 def test_token_is_stored_only_as_digest(db_session) -> None:  # noqa: ANN001
@@ -18,11 +25,11 @@ def test_token_is_stored_only_as_digest(db_session) -> None:  # noqa: ANN001
 def test_scope_hierarchy_is_enforced(db_session) -> None:  # noqa: ANN001
     _, read = create_token(db_session, scope=Scope.read)
     _, admin = create_token(db_session, scope=Scope.admin)
-    assert authenticate(db_session, read, Scope.read) is not None
-    assert authenticate(db_session, read, Scope.write) is None
-    assert authenticate(db_session, admin, Scope.write) is not None
-    assert authenticate(db_session, "dxl_not-a-token", Scope.read) is None
-    assert authenticate(db_session, None, Scope.read) is None
+    assert _accepted(db_session, read, Scope.read)
+    assert not _accepted(db_session, read, Scope.write)
+    assert _accepted(db_session, admin, Scope.write)
+    assert not _accepted(db_session, "dxl_not-a-token", Scope.read)
+    assert not _accepted(db_session, None, Scope.read)
 
 
 def test_revoked_token_is_refused(db_session) -> None:  # noqa: ANN001
@@ -31,7 +38,7 @@ def test_revoked_token_is_refused(db_session) -> None:  # noqa: ANN001
     row, raw = create_token(db_session, scope=Scope.admin)
     row.revoked_at = utcnow()
     db_session.commit()
-    assert authenticate(db_session, raw, Scope.read) is None
+    assert not _accepted(db_session, raw, Scope.read)
 
 
 def test_durations_take_seconds_minutes_hours_and_days() -> None:
@@ -54,7 +61,7 @@ def test_expired_and_revoked_tokens_are_refused_saying_why(db_session) -> None: 
     import pytest
 
     from backend.db.base import utcnow
-    from backend.security import TokenRefused, check_token, revoke_token
+    from backend.security import revoke_token
 
     _, live = create_token(db_session, scope=Scope.write, expires_at=utcnow() + timedelta(hours=1))
     expired_row, expired = create_token(db_session, scope=Scope.write, expires_at=utcnow() - timedelta(seconds=1))
@@ -69,13 +76,11 @@ def test_expired_and_revoked_tokens_are_refused_saying_why(db_session) -> None: 
         assert refused.value.reason == reason
         if reason in ("expired", "revoked"):  # the message names the token by its prefix, never in full
             assert raw[:10] in refused.value.message and raw not in refused.value.message
-        assert authenticate(db_session, raw, Scope.read) is None
+        assert not _accepted(db_session, raw, Scope.read)
     assert f"id {expired_row.id}) expired at" in _refusal(db_session, expired)
 
 
 def _refusal(session, raw: str) -> str:  # noqa: ANN001
-    from backend.security import TokenRefused, check_token
-
     try:
         check_token(session, raw)
     except TokenRefused as refused:
@@ -112,4 +117,4 @@ def test_token_cli_creates_with_expiry_lists_without_secret_and_revokes(dexlab_e
     from backend.db.engine import session_scope
 
     with session_scope() as session:
-        assert authenticate(session, raw, Scope.write) is None
+        assert not _accepted(session, raw, Scope.write)
