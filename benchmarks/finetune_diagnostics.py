@@ -177,8 +177,21 @@ def run(args: argparse.Namespace) -> None:
     result = run_training(algo=args.algo, task=args.task, config=config, seed=args.seed, demos=demos,
                           hooks=_JsonlHooks(pathlib.Path(args.out)), checkpoint_dir=pathlib.Path(tempfile.mkdtemp()),
                           device="cpu")
-    print(json.dumps({"algo": args.algo, "seed": args.seed, "wall_s": round(time.monotonic() - start),
-                      "evaluations": [(e["step"], e["success_rate"]) for e in result.evaluations]}))
+    wall = time.monotonic() - start
+    final = {}
+    if args.final_episodes:
+        import worker.sim
+        from worker.learn.evaluation import evaluate
+        from worker.learn.policy import LoadedPolicy
+
+        policy = LoadedPolicy.from_bytes(result.policy_bytes, result.policy_config)
+        final = evaluate(policy.act, lambda seed: worker.sim.make_env(args.task), args.final_episodes,
+                         seed=args.seed + EVAL_SEED).to_dict()
+    line = {"algo": args.algo, "task": args.task, "seed": args.seed, "wall_s": round(wall), "set": json.loads(args.set),
+            "evaluations": [(e["step"], e["success_rate"]) for e in result.evaluations], "final": final}
+    with pathlib.Path(args.out).open("a") as out:
+        out.write(json.dumps({"summary": line}) + "\n")
+    print(json.dumps(line))
 
 
 def main() -> None:
@@ -200,6 +213,7 @@ def main() -> None:
     p.add_argument("--eval-every", type=int, default=2_000)
     p.add_argument("--eval-episodes", type=int, default=20)
     p.add_argument("--set", default="{}", help="JSON config overrides on top of the fast preset")
+    p.add_argument("--final-episodes", type=int, default=50, help="a final evaluation of the exported policy")
     p.add_argument("--out", required=True)
     args = parser.parse_args()
     {"reward-audit": reward_audit, "bc-stability": bc_stability, "shortcut": shortcut, "run": run}[args.command](args)

@@ -23,6 +23,7 @@ def test_cl_sac_update_with_same_state_negatives_and_bc_regulariser():
         "cl_dim": 8,
         "cl_same_state_negatives": 3,
         "bc_reg_weight": 0.4,
+        "policy_delay": 1,
     }
     agent = CLSAC(config_object(resolve_config("cl-sac", "fast", overrides)), 20, 8, torch.device("cpu"))
     before = [p.clone() for p in agent.head.parameters()]
@@ -44,9 +45,10 @@ def test_critic_warmup_leaves_actor_and_alpha_untouched():
 
 
 def test_checkpoint_round_trips_modules_and_optimisers(tmp_path: pathlib.Path):
-    cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16]}))
+    cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "prior_reg_weight": 1.0}))
     agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
     agent.update(_batch(), _batch())
+    agent.update(_batch(), _batch())  # the fast preset's policy_delay 2: the second one moves the actor
     checkpoint.save(tmp_path, 7, {"agent": agent.state_dict(), "note": [1, "x", None]})
     step, state = checkpoint.load_latest(tmp_path)
     fresh = CLSAC(cfg, 20, 8, torch.device("cpu"))
@@ -54,6 +56,9 @@ def test_checkpoint_round_trips_modules_and_optimisers(tmp_path: pathlib.Path):
     assert step == 7 and state["note"] == [1, "x", None]
     for a, b in zip(agent.head.parameters(), fresh.head.parameters(), strict=True):
         assert torch.equal(a, b)
+    for a, b in zip(agent.prior.parameters(), fresh.prior.parameters(), strict=True):
+        assert torch.equal(a, b)
+    assert fresh.critic_updates == agent.critic_updates == 2
     opt_a, opt_b = agent.actor_opt.state_dict(), fresh.actor_opt.state_dict()
     assert torch.equal(opt_a["state"][0]["exp_avg"], opt_b["state"][0]["exp_avg"])
     assert not list(tmp_path.glob("*.pkl")) and {
@@ -74,3 +79,14 @@ def test_algorithms_needing_demonstrations_refuse_to_start_without(tmp_path):
             device="cpu",
             env_factory=lambda s: None,
         )
+
+
+def test_policy_delay_updates_the_actor_every_nth_critic_update():
+    agent = CLSAC(
+        config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "policy_delay": 2})),
+        20,
+        8,
+        torch.device("cpu"),
+    )
+    assert "losses/actor_loss" not in agent.update(_batch(), _batch())
+    assert "losses/actor_loss" in agent.update(_batch(), _batch())

@@ -26,7 +26,7 @@ class AWAC:
         self.actor = SquashedGaussianActor(
             obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_min, cfg.log_std_max
         ).to(device)
-        self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden_sizes).to(device)
+        self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden_sizes, layer_norm=cfg.critic_layer_norm).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_opt = adam(self.actor.parameters(), cfg.lr)
         self.critic_opt = adam(self.critic.parameters(), cfg.lr)

@@ -131,6 +131,10 @@ class BCSACConfig(SACConfig):
     one evaluated and deployed) settles instead of still taking full-size steps on a noisy dQ/da."""
     bc_reg_weight: float = 0.0
     """Weight of a TD3+BC-style MSE to the demo actions in the actor loss (0 = off, as in the paper)."""
+    prior_reg_weight: float = 0.0
+    """Weight of an MSE between the actor's mean action and the frozen BC policy's on every batch state
+    (replay too, not only the demos): the demo anchor alone leaves the policy free on the states the
+    demos never reach, where the collapse happens (demo MSE stays ~0.004 while success falls to 0)."""
     expert_batch_size: int = 256
     """Expert pairs per batch of the auxiliary actor terms (InfoNCE, BC regulariser), without replacement."""
     q_norm: Literal["mean_abs", "none"] = "mean_abs"
@@ -175,6 +179,8 @@ class AWACConfig(CommonConfig):
     """Divide advantages by mean|Q| before weighting, so lambda is scale-free under the +1000 reward."""
     demo_ratio: float = 0.25
     """Fraction of every online batch drawn from the demonstration buffer."""
+    critic_layer_norm: bool = False
+    """LayerNorm on the critics' hidden layers, as for SAC (needs rewards scaled to |Q| of ~1e2)."""
     log_std_min: float = -6.0
     """Lower clamp of the actor's log standard deviation."""
     log_std_max: float = 0.0
@@ -265,13 +271,16 @@ _FAST_FINETUNE = {
     #   the demo actions: without it the actor drifts off the demos within ~1k updates (0.6 -> 0.0).
     "demo_ratio": 0.5,
     "bc_reg_weight": 2.5,
+    # - and an anchor to the frozen BC policy on every batch state: the demo anchor alone leaves the
+    #   states the demos never reach free, and there the policy drifted into the table (seed 215).
+    "prior_reg_weight": 2.5,
 }
 _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "sac": {**_FAST_SAC_FAMILY, "alpha": 0.01},
     "bc-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE},
     # same-state negatives make the InfoNCE term action-sensitive (the paper's form is state-only)
     "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8},
-    "awac": {"demo_ratio": 0.5},
+    "awac": {"demo_ratio": 0.5, "critic_layer_norm": True},
 }
 PRESET_VALUES: dict[str, dict[str, Any]] = {"paper": _PAPER, "fast": _FAST}
 """Values every algorithm with the field takes under the preset."""

@@ -153,6 +153,7 @@ class OffPolicyTrainer:
                 should_stop,
             )
             self.agent.actor.reset_log_std(cfg.init_log_std)
+            self.agent.freeze_prior()
             self.pretrain_metrics = {"losses/bc_loss": loss}
         elif self.algo == "awac":
             for i in range(cfg.offline_updates):
@@ -184,7 +185,8 @@ class OffPolicyTrainer:
             self.demos.sample_unique(self.cfg.expert_batch_size) if self.agent.needs_expert_batch else None
         )
         warming = self.warmup_left > 0
-        self.last = self.agent.update(batch, expert, update_actor=not warming)
+        # merged: with policy_delay the actor's metrics are those of its latest update
+        self.last = {**self.last, **self.agent.update(batch, expert, update_actor=not warming)}
         self.warmup_left -= int(warming)
         self.updates += 1
 

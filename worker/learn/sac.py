@@ -35,6 +35,8 @@ class SAC:
         self.alpha_opt = adam([self.log_alpha], cfg.lr) if cfg.autotune else None
         self.needs_expert_batch = getattr(cfg, "bc_reg_weight", 0.0) > 0
         self.critic_updates = 0
+        self.prior_weight = getattr(cfg, "prior_reg_weight", 0.0)
+        self.prior = copy.deepcopy(self.actor).requires_grad_(False) if self.prior_weight else None
 
     def set_actor_lr_fraction(self, fraction: float) -> None:
         """Scale the actor's learning rate to ``fraction`` of actor_lr (the head's, if any, stays)."""
@@ -74,10 +76,10 @@ class SAC:
     def _update_actor(
         self, obs: torch.Tensor, alpha: torch.Tensor, expert: Batch | None
     ) -> dict[str, torch.Tensor]:
-        action, log_prob, _ = self.actor.sample(obs)  # reparameterisation trick
+        action, log_prob, mean_action = self.actor.sample(obs)  # reparameterisation trick
         q_pi = self.critic(obs, action, detach_params=True).min(0).values
         sac_term = (alpha * log_prob - q_pi).mean()
-        loss, metrics = self.actor_objective(sac_term, q_pi, expert)
+        loss, metrics = self.actor_objective(sac_term, q_pi, expert, self._prior_loss(obs, mean_action))
         self.actor_opt.zero_grad()
         loss.backward()
         if self.cfg.actor_grad_clip > 0:
@@ -95,11 +97,31 @@ class SAC:
             metrics["losses/alpha_loss"] = alpha_loss.detach()
         return metrics
 
+    def freeze_prior(self) -> None:
+        """Keep the actor as it is now (after BC) as the prior of ``prior_reg_weight``."""
+        if self.prior is not None:
+            self.prior.load_state_dict(self.actor.state_dict())
+
+    def _prior_loss(self, obs: torch.Tensor, mean_action: torch.Tensor) -> dict[str, torch.Tensor]:
+        if self.prior is None:
+            return {}
+        with torch.no_grad():
+            prior_action = self.prior.deterministic(obs)
+        return {"losses/prior_reg_loss": (mean_action - prior_action).pow(2).mean()}
+
     def actor_objective(
-        self, sac_term: torch.Tensor, q_pi: torch.Tensor, expert: Batch | None
+        self,
+        sac_term: torch.Tensor,
+        q_pi: torch.Tensor,
+        expert: Batch | None,
+        prior: dict[str, torch.Tensor] | None = None,
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """The SAC term plus auxiliary terms; with any, the SAC term is divided by mean|Q| (q_norm)."""
         aux, metrics = self.auxiliary_loss(expert)
+        if prior:
+            term = self.prior_weight * prior["losses/prior_reg_loss"]
+            aux = term if aux is None else aux + term
+            metrics["losses/prior_reg_loss"] = prior["losses/prior_reg_loss"].detach()
         if aux is None:
             return sac_term, metrics
         scale = q_pi.detach().abs().mean().clamp_min(1e-6).reciprocal()
@@ -156,4 +178,5 @@ class SAC:
 
     def _stateful(self) -> list[str]:
         names = ["actor", "critic", "critic_target", "actor_opt", "critic_opt"]
-        return names + (["alpha_opt"] if self.alpha_opt is not None else [])
+        names += ["alpha_opt"] if self.alpha_opt is not None else []
+        return names + (["prior"] if self.prior is not None else [])
