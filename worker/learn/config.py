@@ -257,6 +257,9 @@ _FAST_SAC_FAMILY = {
 }
 _FAST_FINETUNE = {
     # BC+SAC / CL-SAC fine-tuning, each measured on BottleGrasp with 15 demos (docs/results.md, method):
+    # - the budget those measurements used (the actor starts at step 3,000, success rises by 4-6k);
+    "total_env_steps": 10_000,
+    "eval_every": 2_000,
     # - a fixed, small temperature: auto-alpha toward -|A| = -8 cannot be met by a BC-precise actor
     #   (log-std -3 has entropy ~ -13) and raises alpha ~lr per update until noise wipes the grasp;
     "autotune": False,
