@@ -1,7 +1,7 @@
 """`dexlab worker` lowers its own CPU priority, so a realtime teleop loop on the same host stays ahead of training.
 
-(docs/benchmarks.md: with two training jobs beside the simulated headset, realtime demos fell to 63% success
-with workers at the gateway's priority and stayed at 100% with them 10 nice levels lower.)
+(docs/benchmarks.md: with two training jobs beside the simulated headset, realtime demos succeeded 46/60 times
+with the workers at the gateway's priority and 119/120 times with them 10 nice levels lower.)
 """
 
 from __future__ import annotations
