@@ -65,7 +65,9 @@ def test_page_records_a_reach_the_robot_follows(stack: Stack, chromium_page, mak
     assert palm0[0] > 0.2  # ahead of the base: the fingers pointed forward at calibration
 
     engaged = arrays["event.clutch"].astype(bool)
-    assert engaged.mean() > 0.8
+    # one engagement covering the 2.6-s reach and grasp (~62 steps at 24 Hz); not a share of the episode,
+    # whose disengaged tail (release, label, save) grows when the machine is loaded
+    assert np.count_nonzero(np.diff(engaged.astype(int))) <= 2 and engaged.sum() >= 40, engaged
     robot = arrays["observation.state"][:, 6:9]  # palm centre in the base frame
     hand = palm_at_steps(arrays)
     # The hand reached about 20 cm; the robot palm went along and ends where the hand palm is.
