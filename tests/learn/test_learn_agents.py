@@ -90,3 +90,11 @@ def test_policy_delay_updates_the_actor_every_nth_critic_update():
     )
     assert "losses/actor_loss" not in agent.update(_batch(), _batch())
     assert "losses/actor_loss" in agent.update(_batch(), _batch())
+
+
+def test_actor_lr_fraction_scales_only_the_actor_group():
+    cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "actor_lr_decay": True}))
+    agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
+    agent.set_actor_lr_fraction(0.25)
+    actor_group, head_group = agent.actor_opt.param_groups
+    assert actor_group["lr"] == pytest.approx(0.25 * cfg.actor_lr) and head_group["lr"] == pytest.approx(cfg.lr)
