@@ -88,7 +88,6 @@ class SAC:
             )
         self.actor_opt.step()
         metrics["losses/actor_loss"] = loss.detach()
-        metrics["diag/entropy"] = -log_prob.detach().mean()
         if self.alpha_opt is not None:
             alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
             self.alpha_opt.zero_grad()
@@ -102,26 +101,27 @@ class SAC:
         if self.prior is not None:
             self.prior.load_state_dict(self.actor.state_dict())
 
-    def _prior_loss(self, obs: torch.Tensor, mean_action: torch.Tensor) -> dict[str, torch.Tensor]:
+    def _prior_loss(self, obs: torch.Tensor, mean_action: torch.Tensor) -> torch.Tensor | None:
+        """MSE of the actor's mean action to the frozen BC policy's on ``obs`` (None without a prior)."""
         if self.prior is None:
-            return {}
+            return None
         with torch.no_grad():
             prior_action = self.prior.deterministic(obs)
-        return {"losses/prior_reg_loss": (mean_action - prior_action).pow(2).mean()}
+        return (mean_action - prior_action).pow(2).mean()
 
     def actor_objective(
         self,
         sac_term: torch.Tensor,
         q_pi: torch.Tensor,
         expert: Batch | None,
-        prior: dict[str, torch.Tensor] | None = None,
+        prior_mse: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """The SAC term plus auxiliary terms; with any, the SAC term is divided by mean|Q| (q_norm)."""
         aux, metrics = self.auxiliary_loss(expert)
-        if prior:
-            term = self.prior_weight * prior["losses/prior_reg_loss"]
+        if prior_mse is not None:
+            term = self.prior_weight * prior_mse
             aux = term if aux is None else aux + term
-            metrics["losses/prior_reg_loss"] = prior["losses/prior_reg_loss"].detach()
+            metrics["losses/prior_reg_loss"] = prior_mse.detach()
         if aux is None:
             return sac_term, metrics
         scale = q_pi.detach().abs().mean().clamp_min(1e-6).reciprocal()
@@ -147,7 +147,7 @@ class SAC:
         alpha * |log pi| over |Q| at the policy's actions, the weight of the entropy term in the actor
         loss. ``log_std``: the mean log-std, i.e. the exploration noise the collection uses.
         """
-        mean, log_std = self.actor(demos.obs)
+        _, log_std = self.actor(demos.obs)
         action, log_prob, det = self.actor.sample(demos.obs)
         q_demo = self.critic(demos.obs, demos.actions).min(0).values
         q_det = self.critic(demos.obs, det).min(0).values
