@@ -78,6 +78,10 @@ def reproduce(
         for job in done:
             typer.echo(f"skip {job.key.path(results)}")
         return
+    if todo:
+        from backend.db.migrate import upgrade
+
+        upgrade()  # a fresh machine's database has no tables yet; a migrated one is left as it is
     outcomes = _run(todo, opts, results, workers, parallel or max(1, workers), force,
                     _command(tasks, algorithms, seeds, demos, ablation, budget_steps, budget_scale, bc_updates, preset,
                              overrides, variants, final_episodes)) if todo else []

@@ -132,3 +132,27 @@ def test_force_trains_again_instead_of_adopting_a_succeeded_run(worker: FakeWork
                          reuse_finished=False)
     run_ids = [o[0].summary.run_id for o in (first, again, forced)]
     assert run_ids[0] == run_ids[1] != run_ids[2]
+
+
+def test_reproduce_on_a_fresh_database_migrates_it_before_counting_demos(tmp_path: Path,
+                                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    from typer.testing import CliRunner
+
+    import backend.cli.bench as bench_cli
+    from tests.utils.stack import EMBEDDED, apply_env, stack_env
+    from worker.bench.reproduce import usable_demos
+
+    seen: list[int] = []
+
+    def fake_run(todo, *args, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+        seen.append(usable_demos("repro-bottle"))  # "no such table" on an unmigrated database
+        return []
+
+    with stack_env(EMBEDDED, tmp_path) as env:
+        apply_env(monkeypatch, env)
+        monkeypatch.setattr(bench_cli, "_run", fake_run)
+        out = CliRunner().invoke(bench_cli.bench_app, [
+            "reproduce", "--algorithms", "bc", "--seeds", "42", "--ablation", "", "--no-report",
+            "--results", str(tmp_path / "results")])
+    assert out.exit_code == 0, out.output
+    assert seen == [0]
