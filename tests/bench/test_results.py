@@ -71,3 +71,13 @@ def test_match_needs_the_same_full_config_and_final_evaluation_size() -> None:
     assert not matches(summary, config, 20)
     assert not matches(summary, {**config, "total_env_steps": 999}, 50)
     assert not matches(summary, {**config, "actor_lr": 1e-4}, 50)  # e.g. a preset default changed in the code
+
+
+def test_a_config_field_added_since_the_file_was_written_matches_only_at_its_default() -> None:
+    summary = make_summary()  # cl-sac
+    older = summary.model_copy(update={"config": {k: v for k, v in summary.config.items() if k != "policy_delay"}})
+    config = json.loads(json.dumps(summary.config))
+    assert matches(older, {**config, "policy_delay": 1}, 50)  # the field's default: the run is as it was
+    assert not matches(older, {**config, "policy_delay": 2}, 50)
+    assert not matches(older, {**config, "not_a_field": 1}, 50)
+    assert not matches(summary, {k: v for k, v in config.items() if k != "policy_delay"}, 50)  # a field removed

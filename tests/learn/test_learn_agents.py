@@ -98,3 +98,18 @@ def test_actor_lr_fraction_scales_only_the_actor_group():
     agent.set_actor_lr_fraction(0.25)
     actor_group, head_group = agent.actor_opt.param_groups
     assert actor_group["lr"] == pytest.approx(0.25 * cfg.actor_lr) and head_group["lr"] == pytest.approx(cfg.lr)
+
+
+def test_actor_lr_ramps_from_zero_after_the_critic_warmup_then_decays():
+    from worker.learn.loops import OffPolicyTrainer
+
+    cfg = config_object(resolve_config("cl-sac", "fast", {"critic_warmup_updates": 100,
+                                                          "actor_lr_warmup_updates": 50, "actor_lr_decay": True}))
+    trainer = OffPolicyTrainer.__new__(OffPolicyTrainer)  # only the schedule's state, no env
+    trainer.cfg, trainer.total_steps = cfg, 1000
+    trainer.updates, trainer.warmup_left = 40, 60  # still warming the critics
+    assert trainer._actor_lr_fraction(step=40) == 0.0
+    trainer.updates, trainer.warmup_left = 125, 0  # 25 of 50 ramp updates
+    assert trainer._actor_lr_fraction(step=125) == pytest.approx(0.5 * (1 - 0.125))
+    trainer.updates = 500  # past the ramp: the decay alone
+    assert trainer._actor_lr_fraction(step=500) == pytest.approx(0.5)

@@ -8,6 +8,7 @@ from the comparison's. The report reads these files alone; no database is needed
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import tempfile
@@ -165,7 +166,23 @@ def matches(summary: RunSummary, config: dict[str, Any], final_episodes: int) ->
     The config is the full resolved one (preset values, budget, overrides, demo count), so a file is
     redone when any of them, or a preset default in the code, changed since it was written.
     """
-    return summary.final_episodes == final_episodes and canonical(summary.config) == canonical(config)
+    stored, wanted = canonical(summary.config), canonical(config)
+    added = {k: v for k, v in wanted.items() if k not in stored}
+    if added != _at_defaults(wanted.get("algorithm"), added):
+        return False
+    return summary.final_episodes == final_episodes and stored == {k: v for k, v in wanted.items() if k not in added}
+
+
+def _at_defaults(algorithm: Any, fields: dict[str, Any]) -> dict[str, Any]:  # noqa: ANN401 - a JSON value
+    """The entries of `fields` at their config class's default: config fields added to the code since a
+    file was written, which leave its runs as they were (a new knob's default keeps the old behaviour)."""
+    from worker.learn.config import CONFIG_CLASSES
+
+    cls = CONFIG_CLASSES.get(algorithm)
+    if cls is None:
+        return {}
+    defaults = {f.name: canonical(f.default) for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
+    return {k: v for k, v in fields.items() if k in defaults and defaults[k] == v}
 
 
 def read_result(path: Path) -> RunSummary:

@@ -129,6 +129,9 @@ class BCSACConfig(SACConfig):
     actor_lr_decay: bool = False
     """Decay the actor's learning rate linearly to 0 over the run's env steps, so the final policy (the
     one evaluated and deployed) settles instead of still taking full-size steps on a noisy dQ/da."""
+    actor_lr_warmup_updates: int = 0
+    """Ramp the actor's learning rate linearly from 0 over this many updates after the critic warmup (0 =
+    off): the critic then sees the policy's first moves before the actor can exploit its errors there."""
     bc_reg_weight: float = 0.0
     """Weight of a TD3+BC-style MSE to the demo actions in the actor loss (0 = off, as in the paper)."""
     prior_reg_weight: float = 0.0

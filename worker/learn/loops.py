@@ -171,11 +171,20 @@ class OffPolicyTrainer:
             action = self.agent.act(torch.as_tensor(obs, device=self.device).unsqueeze(0))[0].cpu().numpy()
         obs, next_obs, reward, terminated, truncated = self.stepper.step(action)
         self.replay.add(obs, action, reward * cfg.reward_scale, next_obs, terminated)
-        if getattr(cfg, "actor_lr_decay", False):
-            self.agent.set_actor_lr_fraction(1.0 - step / self.total_steps)
+        if getattr(cfg, "actor_lr_decay", False) or getattr(cfg, "actor_lr_warmup_updates", 0):
+            self.agent.set_actor_lr_fraction(self._actor_lr_fraction(step))
         if step + 1 >= cfg.learning_starts:
             for _ in range(cfg.updates_per_step):
                 self._update()
+
+    def _actor_lr_fraction(self, step: int) -> float:
+        """The actor's learning rate now, as a fraction of actor_lr: warmup ramp times linear decay."""
+        fraction = 1.0 - step / self.total_steps if getattr(self.cfg, "actor_lr_decay", False) else 1.0
+        ramp = getattr(self.cfg, "actor_lr_warmup_updates", 0)
+        if ramp:
+            since_warmup = self.updates - (getattr(self.cfg, "critic_warmup_updates", 0) - self.warmup_left)
+            fraction *= min(1.0, since_warmup / ramp)
+        return fraction
 
     def _update(self) -> None:
         batch = self.replay.sample(self.cfg.batch_size - self.n_demo)
