@@ -1,8 +1,9 @@
 """Wire encodings: JSON text frames and msgpack binary frames carry the same messages.
 
 Both are decoded by msgspec straight into the protocol's Structs, strictly typed, in one C pass; a
-`hand_frame` then becomes `HandFrameData` (its arrays). Every decode failure is a `ProtocolError` with
-the documented code.
+`hand_frame` then becomes `HandFrameData` (its arrays). A msgpack `hand_frame` whose `hands` bytes match
+a reference layout exactly skips the per-number Structs (gateway/hand_blocks.py); anything else, and
+every error, takes the strict decode. Every decode failure is a `ProtocolError` with the documented code.
 """
 
 from __future__ import annotations
@@ -14,12 +15,13 @@ from typing import Any
 import msgpack
 import msgspec
 
-from gateway import hand_frames
+from gateway import hand_blocks, hand_frames
 from gateway.errors import ProtocolError
 from gateway.hand_frames import HandFrameData
-from gateway.protocol import ClientMessage, HandFrame
+from gateway.protocol import BlockMessage, ClientMessage, HandFrame, HandFrameBlock
 
 _MSGPACK = msgspec.msgpack.Decoder(ClientMessage)
+_MSGPACK_BLOCK = msgspec.msgpack.Decoder(BlockMessage)
 _JSON = msgspec.json.Decoder(ClientMessage)
 _AT = re.compile(r"^(?P<what>.*?)(?: - at `(?P<path>\$[^`]*)`)?$", re.S)
 _NOT_AN_OBJECT = "a message must be a JSON object / msgpack map"
@@ -27,6 +29,22 @@ _NOT_AN_OBJECT = "a message must be a JSON object / msgpack map"
 
 def decode(raw: str | bytes) -> ClientMessage | HandFrameData:
     """Validate one frame: text is JSON, bytes are msgpack; a `hand_frame` comes back as its arrays."""
+    if not isinstance(raw, str):
+        try:
+            msg = _MSGPACK_BLOCK.decode(raw)
+        except msgspec.DecodeError:
+            pass  # the strict decode below reports it
+        else:
+            if type(msg) is not HandFrameBlock:
+                return msg
+            block = hand_blocks.read(msg.hands)
+            if block is not None:
+                return hand_frames.from_block(msg, *block)
+    return decode_strict(raw)
+
+
+def decode_strict(raw: str | bytes) -> ClientMessage | HandFrameData:
+    """`decode` through the Structs alone (what the fast path's result must always equal)."""
     try:
         msg = _JSON.decode(raw) if isinstance(raw, str) else _MSGPACK.decode(raw)
     except msgspec.ValidationError as exc:

@@ -14,7 +14,7 @@ from functools import cache
 import numpy as np
 from msgspec.structs import astuple
 
-from gateway.protocol import HandFrame, Joint
+from gateway.protocol import HandFrame, HandFrameBlock, Joint
 
 
 class HandFrameData:
@@ -25,7 +25,7 @@ class HandFrameData:
     type = "hand_frame"
 
     def __init__(self, seq: int, t_client_ns: int, rows: np.ndarray, flags: np.ndarray,
-                 counts: list[tuple[str, int]], head: np.ndarray | None) -> None:
+                 counts: Sequence[tuple[str, int]], head: np.ndarray | None) -> None:
         self.seq, self.t_client_ns, self.rows, self.flags, self.head = seq, t_client_ns, rows, flags, head
         self.hands: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         start = 0
@@ -63,6 +63,15 @@ def from_struct(msg: HandFrame) -> HandFrameData:
     joints = [j for hand in msg.hands.values() for j in hand.joints]
     rows, flags = joint_arrays(joints)
     counts = [(side, len(hand.joints)) for side, hand in msg.hands.items()]
+    return HandFrameData(msg.seq, msg.t_client_ns, rows, flags, counts, _head_row(msg))
+
+
+def from_block(msg: HandFrameBlock, rows: np.ndarray, flags: np.ndarray,
+               counts: tuple[tuple[str, int], ...]) -> HandFrameData:
+    """A frame whose hands gateway/hand_blocks.py read as one block."""
+    return HandFrameData(msg.seq, msg.t_client_ns, rows, flags, counts, _head_row(msg))
+
+
+def _head_row(msg: HandFrame | HandFrameBlock) -> np.ndarray | None:
     head = msg.head
-    head_row = None if head is None else np.array([*head.p, *head.q, 0.0])
-    return HandFrameData(msg.seq, msg.t_client_ns, rows, flags, counts, head_row)
+    return None if head is None else np.array([*head.p, *head.q, 0.0])

@@ -89,6 +89,16 @@ class HandFrame(_Msg, tag="hand_frame", gc=False):
     head: Pose | None = None
 
 
+class HandFrameBlock(_Msg, tag="hand_frame", gc=False):
+    """`HandFrame` with its `hands` map left as bytes, for gateway/hand_blocks.py (the decoder's fast path)."""
+
+    type: ClassVar[str] = "hand_frame"
+    seq: Int64
+    t_client_ns: Int64
+    hands: msgspec.Raw
+    head: Pose | None = None
+
+
 class Clutch(_Msg, tag="clutch"):
     type: ClassVar[str] = "clutch"
     engaged: bool
@@ -110,6 +120,7 @@ class Ping(_Msg, tag="ping"):
 
 
 ClientMessage = Hello | Calibrate | StartEpisode | HandFrame | Clutch | Label | EndEpisode | Ping
+BlockMessage = Hello | Calibrate | StartEpisode | HandFrameBlock | Clutch | Label | EndEpisode | Ping
 
 
 # -- server -> client (documentation models; the server sends plain dicts of the same shape) -------------

@@ -30,42 +30,7 @@ async def run_in_saver(fn: Callable[..., Any], *args: Any) -> Any:
     return await asyncio.get_running_loop().run_in_executor(_saver(), fn, *args)
 
 
-class _Column:
-    """Rows appended into fixed-size zeroed chunks: growing allocates one chunk and copies nothing.
-
-    (A doubling array copied every stored row at 1,024, 2,048, ... frames, and since headsets that start
-    together reach those counts together, the copies stalled every connection at once.)
-    """
-
-    CHUNK_ROWS = 256
-
-    def __init__(self, shape: tuple[int, ...], dtype: type) -> None:
-        self.shape, self.dtype = shape, dtype
-        self.chunks: list[np.ndarray] = []
-        self.n = 0
-
-    def row(self) -> np.ndarray:
-        """A new zeroed row to write into (a view into the current chunk)."""
-        i = self.n % self.CHUNK_ROWS
-        if i == 0:
-            self.chunks.append(np.zeros((self.CHUNK_ROWS, *self.shape), dtype=self.dtype))
-        self.n += 1
-        return self.chunks[-1][i]
-
-    def array(self) -> np.ndarray:
-        """Every row appended, as one new array."""
-        if not self.chunks:
-            return np.zeros((0, *self.shape), dtype=self.dtype)
-        return np.concatenate(self.chunks)[: self.n]
-
-
 _SCALARS = ("seq", "t_client_ns", "t_server_ns", "stale", "head_present", "left_present", "right_present")
-
-
-def _frame_columns() -> dict[str, _Column]:
-    """Per frame: one int64 row of scalars, both hands' raw rows and flags, the head pose."""
-    return {"scalars": _Column((len(_SCALARS),), np.int64), "joints": _Column((2, NUM_JOINTS, 8), np.float64),
-            "flags": _Column((2, NUM_JOINTS), np.int32), "head": _Column((8,), np.float64)}
 
 
 @dataclass
@@ -82,12 +47,15 @@ class EpisodeRecorder:
     sim_success: bool | None = None
     frame: str = "openxr"
     calibration: Calibration = field(default_factory=Calibration.default)
-    _frames: dict[str, _Column] = field(default_factory=_frame_columns)
+    # per frame: its scalars, and references to the arrays the frame was decoded into (no copy; stacked at save)
+    _scalars: list[tuple[int, ...]] = field(default_factory=list)
+    _hands: tuple[list, list] = field(default_factory=lambda: ([], []))  # (rows, flags) or None, per side
+    _heads: list[np.ndarray | None] = field(default_factory=list)
     _steps: dict[str, list] = field(default_factory=dict)
 
     @property
     def num_frames(self) -> int:
-        return self._frames["scalars"].n
+        return len(self._scalars)
 
     @property
     def num_steps(self) -> int:
@@ -95,18 +63,17 @@ class EpisodeRecorder:
 
     def add_frame(self, seq: int, t_client_ns: int, t_server_ns: int, hands: dict[str, tuple[np.ndarray, np.ndarray]],
                   head: np.ndarray | None, stale: bool) -> None:
-        """Record one validated frame: canonical-order rows in the client frame (converted once, at save)."""
-        f = self._frames
+        """Record one validated frame: canonical-order rows in the client frame (converted once, at save).
+
+        The frame's arrays are kept by reference (the decoder made them for this frame alone): recording
+        is three list appends, and nothing stored is ever copied or moved until the save.
+        """
         left, right = hands.get("left"), hands.get("right")
-        f["scalars"].row()[:] = (seq, t_client_ns, t_server_ns, stale, head is not None, left is not None,
-                                 right is not None)
-        joints, flags, head_row = f["joints"].row(), f["flags"].row(), f["head"].row()
-        if left is not None:
-            joints[0], flags[0] = left
-        if right is not None:
-            joints[1], flags[1] = right
-        if head is not None:
-            head_row[:] = head
+        self._scalars.append((seq, t_client_ns, t_server_ns, stale, head is not None, left is not None,
+                              right is not None))
+        self._hands[0].append(left)
+        self._hands[1].append(right)
+        self._heads.append(head)
 
     def add_step(self, *, state: np.ndarray, next_state: np.ndarray, action: np.ndarray, reward: float,
                  done: bool, info: dict[str, Any], t_server_ns: int, timestamp: float,
@@ -136,12 +103,17 @@ class EpisodeRecorder:
         for key, values in self._steps.items():
             dtype = dtypes.get(key, bool if key.startswith(("event.", "next.d", "next.s")) else np.float32)
             out[key] = np.asarray(values, dtype=dtype)
-        f = self._frames
-        scalars = f["scalars"].array()
+        n = self.num_frames
+        scalars = np.array(self._scalars, dtype=np.int64).reshape(n, len(_SCALARS))
         frames = {f"hand.{name}": scalars[:, i] for i, name in enumerate(_SCALARS[:3])}
         frames["hand.stale"] = scalars[:, 3].astype(bool)
-        joints = to_base(self.frame, f["joints"].array(), self.calibration)
-        flags = f["flags"].array()
+        raw, flags = np.zeros((n, 2, NUM_JOINTS, 8)), np.zeros((n, 2, NUM_JOINTS), dtype=np.int32)
+        for k, recorded in enumerate(self._hands):
+            present = scalars[:, 5 + k].astype(bool)
+            if present.any():
+                raw[present, k] = np.stack([hand[0] for hand in recorded if hand is not None])
+                flags[present, k] = np.stack([hand[1] for hand in recorded if hand is not None])
+        joints = to_base(self.frame, raw, self.calibration)
         for k, side in enumerate(SIDES):
             present = scalars[:, 5 + k].astype(bool)
             rows = joints[:, k]
@@ -151,7 +123,9 @@ class EpisodeRecorder:
             frames[f"hand.{side}.flags"] = flags[:, k]
             frames[f"hand.{side}.present"] = present
         if scalars[:, 4].any():
-            head = to_base(self.frame, f["head"].array(), self.calibration)[:, :7]
+            heads = np.zeros((n, 8))
+            heads[scalars[:, 4].astype(bool)] = np.stack([h for h in self._heads if h is not None])
+            head = to_base(self.frame, heads, self.calibration)[:, :7]
             head[:, 3:7] /= np.maximum(np.linalg.norm(head[:, 3:7], axis=-1, keepdims=True), 1e-12)
             frames["hand.head"] = head.astype(np.float32)
             frames["hand.head_present"] = scalars[:, 4].astype(bool)

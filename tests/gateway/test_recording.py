@@ -121,22 +121,34 @@ def test_long_episode_keeps_every_frame(dexlab_env) -> None:  # noqa: ANN001
     assert arrays["hand.right.present"].all() and arrays["hand.right.joints"].shape == (n, 26, 8)
 
 
-def test_recorder_column_grows_without_copying_stored_rows() -> None:
-    from gateway.recorder import _Column
+def test_recorder_stores_each_frame_as_given_whichever_hands_and_head_it_has() -> None:
+    from gateway.recorder import EpisodeRecorder
 
-    column = _Column((3,), np.float64)
-    first_chunk = None
-    for i in range(_Column.CHUNK_ROWS * 2 + 5):
-        row = column.row()
-        assert not row.any()  # a fresh row is zeroed
-        row[:] = (i, -i, 2 * i)
-        if first_chunk is None:
-            first_chunk = column.chunks[0]
-    assert column.chunks[0] is first_chunk and len(column.chunks) == 3
-    values = column.array()
-    assert values.shape == (_Column.CHUNK_ROWS * 2 + 5, 3)
-    assert values[:, 0].tolist() == list(range(len(values))) and (values[:, 2] == 2 * values[:, 0]).all()
-    assert _Column((2,), np.int32).array().shape == (0, 2)
+    rng = np.random.default_rng(0)
+    recorder, given = EpisodeRecorder(dataset="d", task="bottle"), []
+    for seq, sides in enumerate([("left", "right"), ("right",), (), ("left",), ("right", "left")]):
+        hands = {side: (rng.normal(size=(26, 8)), rng.integers(0, 16, 26)) for side in sides}
+        for rows, _ in hands.values():
+            rows[:, 3:7] /= np.linalg.norm(rows[:, 3:7], axis=1, keepdims=True)
+        head = rng.normal(size=8) if seq % 2 else None
+        recorder.add_frame(seq, 1000 + seq, 2000 + seq, hands, head, stale=seq == 3)
+        given.append((hands, head))
+    identity = np.eye(3)
+    recorder.calibration = type(recorder.calibration)(identity, np.zeros(3))
+    arrays = recorder.arrays()
+    assert arrays["hand.seq"].tolist() == [0, 1, 2, 3, 4] and arrays["hand.stale"].tolist() == [0, 0, 0, 1, 0]
+    assert arrays["hand.t_server_ns"].tolist() == [2000, 2001, 2002, 2003, 2004]
+    for i, (hands, head) in enumerate(given):
+        for side in ("left", "right"):
+            assert arrays[f"hand.{side}.present"][i] == (side in hands)
+            if side in hands:
+                assert np.allclose(arrays[f"hand.{side}.joints"][i], hands[side][0], atol=1e-6)
+                assert arrays[f"hand.{side}.flags"][i].tolist() == hands[side][1].tolist()
+            else:
+                assert not arrays[f"hand.{side}.joints"][i].any() and not arrays[f"hand.{side}.flags"][i].any()
+        assert arrays["hand.head_present"][i] == (head is not None)
+        if head is not None:
+            assert np.allclose(arrays["hand.head"][i, :3], head[:3], atol=1e-6)
 
 
 def test_stream_goes_on_while_the_last_episode_commits(dexlab_env, monkeypatch) -> None:  # noqa: ANN001
