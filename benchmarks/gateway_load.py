@@ -15,12 +15,14 @@ own CPU (all its processes); stream_cpu_pct and us_per_frame are the server's CP
 sent to the last ack received (sampled every CPU_SAMPLE_S; connection setup and episode saves left out),
 per frame sent; loadavg_* is the 1-minute load average.
 
-Overload. A gateway that falls behind drops frames older than its overload age and says so with
-`frames_dropped` (docs/protocol.md 1.10); the clients obey it as the protocol asks (send every 2nd,
-4th, ... frame while told, `--flow-control ignore` to keep sending everything). frames_dropped counts
-the frames the gateway reported, client_shed_fps the frames the clients skipped because they were
-told; frames_lost counts sent frames that are neither stored nor reported dropped, acked_not_stored
-acknowledged frames missing from the database (both must be 0). A client whose connection fails
+Overload. Every ack says how late its frame reached the gateway (`age_ms`), and a gateway that falls
+behind drops frames older than its overload age and says so with `frames_dropped` (docs/protocol.md
+1.10); the clients follow the protocol's advice with gateway.backoff.SendRate (a late ack cuts their
+send fraction to 0.9 x their acknowledged rate, a report halves it, fresh acks raise it again;
+`--flow-control ignore` to keep sending everything). frames_dropped counts the frames the gateway
+reported, client_shed_fps the frames the clients skipped because they were told; frames_lost counts
+sent frames that are neither stored nor reported dropped, acked_not_stored acknowledged frames missing
+from the database (both must be 0). A client whose connection fails
 (keepalive timeout, refused) is counted in clients_failed with its reason, never an unhandled error.
 
 Machine stalls. Each generator process runs a loop-lag probe (a task that sleeps 1 ms and records the
@@ -56,8 +58,6 @@ MAX_CLIENTS, MAX_SECONDS = 200, 60
 STALL_MS = 10.0  # a generator loop overshoot above this is a stall
 STALL_SETTLE_S = 0.1  # frames sent this long after a stall count as disturbed (the backlog it left)
 CPU_SAMPLE_S = 0.1  # gateway CPU sampling period (for its CPU over the streaming window alone)
-SHED_MAX = 8  # a told client sends at least every 8th frame ...
-SHED_RELAX_S = 1.0  # ... and halves its skipping after this long without a `frames_dropped`
 SAVE_TIMEOUT_S = 60.0
 
 
@@ -93,28 +93,13 @@ class _StartGate:
         return self.start_at
 
 
-class _Shedding:
-    """A client's obedience to `frames_dropped`: send every `keep`-th frame, doubling per report, halving
-    again after SHED_RELAX_S without one (what docs/protocol.md 1.10 asks of a headset)."""
-
-    def __init__(self, obey: bool) -> None:
-        self.obey, self.keep, self.relax_at = obey, 1, 0.0
-
-    def told(self, now: float) -> None:
-        if self.obey:
-            self.keep, self.relax_at = min(SHED_MAX, 2 * self.keep), now + SHED_RELAX_S
-
-    def skip(self, seq: int, now: float) -> bool:
-        if self.keep > 1 and now > self.relax_at:
-            self.keep, self.relax_at = self.keep // 2, now + SHED_RELAX_S
-        return seq % self.keep != 0
-
-
 async def _client(url: str, token: str, k: int, rate: float, seconds: float, episode_s: float, hands: dict,
                   out: dict, gate: _StartGate, obey: bool) -> None:
     """One headset; every failure (refused, keepalive timeout, closed) ends up in out["failure"]."""
     from websockets.asyncio.client import connect
     from websockets.exceptions import ConnectionClosed, InvalidHandshake
+
+    from gateway.backoff import SendRate
 
     sent_at: dict[int, float] = {}
     sent: list[int] = []
@@ -122,7 +107,7 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, epi
     ack_sent: list[float] = []  # send time of each acked frame (to tell stall-disturbed acks apart)
     dropped: list[tuple[int, int, int]] = []
     saved: list[dict] = []
-    shedding = _Shedding(obey)
+    send_rate = SendRate(rate) if obey else None
     acked, shed, lag, first, last, last_ack = -1, 0, 0.0, None, None, None
     gated = False
     out.update(sent_seqs=np.zeros(0, dtype=np.int64), acked=-1, latencies=np.zeros(0), ack_sent=np.zeros(0),
@@ -154,9 +139,12 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, epi
                             t_sent = sent_at.pop(acked)
                             latencies.append(now - t_sent)
                             ack_sent.append(t_sent)
+                            if send_rate is not None:
+                                send_rate.ack(msg.get("age_ms"), now)
                         elif kind == "frames_dropped":
                             dropped.append((msg["first_seq"], msg["last_seq"], msg["count"]))
-                            shedding.told(time.monotonic())
+                            if send_rate is not None:
+                                send_rate.dropped(time.monotonic())
                         elif kind == "episode_saved":
                             saved.append(msg)
                             if len(saved) == episodes:
@@ -189,10 +177,10 @@ async def _client(url: str, token: str, k: int, rate: float, seconds: float, epi
                     if seq and seq % per_episode == 0:  # back-to-back episodes: the save overlaps everyone's stream
                         await ws.send(end_msg)
                         await ws.send(start_msg)
-                    now = time.monotonic()
-                    if shedding.skip(seq, now):
+                    if send_rate is not None and not send_rate.send():
                         shed += 1
                         continue
+                    now = time.monotonic()
                     sent_at[seq] = now
                     sent.append(seq)
                     first = now if first is None else first

@@ -168,7 +168,7 @@ async def handle_hand_frame(conn: Connection, msg: HandFrameData) -> None:
     conn.unacked += 1
     if conn.unacked >= ACK_EVERY:
         conn.unacked = 0
-        conn.emit({"type": "ack", "last_seq": seq, "t_server_ns": t_server})
+        conn.emit({"type": "ack", "last_seq": seq, "t_server_ns": t_server, "age_ms": round(age * 1e3, 1)})
     if episode is not None and episode.robot is not None:
         control = hands.get(CONTROL_HAND)
         fresh = (None if stale or control is None

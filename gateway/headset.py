@@ -2,7 +2,8 @@
 
 The headset keeps a shadow copy of the sim, seeded like the gateway's and stepped with the actions the
 gateway reports in `robot_state`, so the expert plans from exactly the state the robot is in (as an
-operator watching the AR overlay would).
+operator watching the AR overlay would). In real time it follows the gateway's flow control
+(docs/protocol.md 1.10, gateway/backoff.py): late acks and `frames_dropped` make it skip tracking frames.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
+from gateway.backoff import SendRate
 from gateway.frames import OPENXR_TO_BASE, Calibration, unity_to_openxr
 from gateway.hand_model import hand_rows
 from gateway.joints import from_openxr26
@@ -74,6 +76,8 @@ class EpisodeResult:
 class Summary:
     results: list[EpisodeResult] = field(default_factory=list)
     frames_sent: int = 0
+    frames_shed: int = 0  # tracking frames not sent because the gateway said it was behind
+    frames_dropped: int = 0  # frames the gateway reported dropped (`frames_dropped`)
     errors: Counter = field(default_factory=Counter)
     seconds: float = 0.0
 
@@ -89,8 +93,9 @@ class GatewayClosed(ConnectionError):
 class _Client:
     """Socket + decoding + a mailbox of server messages by type."""
 
-    def __init__(self, ws: Any, binary: bool, summary: Summary) -> None:
+    def __init__(self, ws: Any, binary: bool, summary: Summary, rate_hz: float) -> None:
         self.ws, self.binary, self.summary = ws, binary, summary
+        self.send_rate = SendRate(rate_hz)
         self.inbox: asyncio.Queue[dict[str, Any]] = asyncio.Queue()
         self.reader = asyncio.create_task(self._read())
 
@@ -98,9 +103,15 @@ class _Client:
         try:
             async for raw in self.ws:
                 msg = msgpack.unpackb(raw) if isinstance(raw, bytes) else json.loads(raw)
-                if msg["type"] == "error":
+                kind = msg["type"]
+                if kind == "ack":
+                    self.send_rate.ack(msg.get("age_ms"), time.monotonic())
+                elif kind == "frames_dropped":
+                    self.summary.frames_dropped += msg["count"]
+                    self.send_rate.dropped(time.monotonic())
+                elif kind == "error":
                     self.summary.errors[msg["code"]] += 1
-                elif msg["type"] != "ack":
+                else:
                     await self.inbox.put(msg)
         except ConnectionClosed:
             pass
@@ -203,7 +214,7 @@ class Headset:
         url = o.url.rstrip("/") + PATH
         async with connect(url, additional_headers={"Authorization": f"Bearer {o.token}"}, max_size=2**22,
                            compression=None) as ws:
-            client = _Client(ws, o.encoding == "msgpack", self.summary)
+            client = _Client(ws, o.encoding == "msgpack", self.summary, o.rate_hz)
             await client.send({"type": "hello", "protocol": PROTOCOL_VERSION, "device": "sim-headset",
                                "joint_set": o.joint_set, "frame": o.frame, "rate_hz": o.rate_hz})
             await client.expect("welcome")
@@ -245,15 +256,20 @@ class Headset:
             except TimeoutError:
                 continue  # that frame was dropped or rejected: send a fresh one
 
-    async def _realtime(self, client: _Client, op: _Operator) -> None:
-        async def stream() -> None:
-            period, next_t, pending = 1.0 / self.opts.rate_hz, time.monotonic(), []
-            while not op.done:
+    async def _stream(self, client: _Client, op: _Operator) -> None:
+        """One tracking frame per period until the episode is done; those flow control skips still count in seq."""
+        period, next_t, pending = 1.0 / self.opts.rate_hz, time.monotonic(), []
+        while not op.done:
+            if client.send_rate.send():
                 await self._send_frame(client, op, pending)
-                next_t += period
-                await asyncio.sleep(max(0.0, next_t - time.monotonic()))
+            else:
+                self.seq += 1
+                self.summary.frames_shed += 1
+            next_t += period
+            await asyncio.sleep(max(0.0, next_t - time.monotonic()))
 
-        sender = asyncio.create_task(stream())
+    async def _realtime(self, client: _Client, op: _Operator) -> None:
+        sender = asyncio.create_task(self._stream(client, op))
         try:
             while not op.done:
                 op.observe(await client.expect("robot_state", timeout=10))

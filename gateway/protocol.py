@@ -136,8 +136,11 @@ class Welcome(_ServerMsg, tag="welcome"):
 
 
 class Ack(_ServerMsg, tag="ack"):
+    """Every ACK_EVERY accepted frames; `age_ms`: how late frame `last_seq` arrived (its age as in 1.6, in ms)."""
+
     last_seq: int
     t_server_ns: int
+    age_ms: float
 
 
 class FramesDropped(_ServerMsg, tag="frames_dropped"):

@@ -115,3 +115,6 @@ def sim_headset(
                f"({100 * summary.success_rate:.0f}%), {summary.frames_sent} frames in {summary.seconds:.1f} s")
     if summary.errors:
         typer.echo("gateway reported: " + ", ".join(f"{k} x{v}" for k, v in sorted(summary.errors.items())))
+    if summary.frames_dropped or summary.frames_shed:
+        typer.echo(f"gateway behind: it dropped {summary.frames_dropped} frames; {summary.frames_shed} tracking "
+                   "frames were not sent (flow control)")

@@ -1,4 +1,5 @@
-"""benchmarks/gateway_load.py's own bookkeeping: loss accounting with reported drops, and obedient clients."""
+"""benchmarks/gateway_load.py's own bookkeeping: loss accounting with reported drops (its clients' flow control
+is gateway.backoff, tested in test_backoff.py)."""
 
 from __future__ import annotations
 
@@ -31,19 +32,3 @@ def test_reported_drops_are_not_losses_and_acked_frames_must_be_stored() -> None
 def test_the_floor_counts_every_sent_frame_as_accepted() -> None:
     counts = gateway_load._accounting([_client([0, 1, 2, 3], acked=2, dropped=[])], None)
     assert counts["accepted"] == 4 and counts["frames_lost"] == 0
-
-
-def test_an_obedient_client_halves_its_rate_per_report_and_recovers() -> None:
-    shed = gateway_load._Shedding(obey=True)
-    assert not any(shed.skip(s, now=0.0) for s in range(8))
-    shed.told(now=0.0)
-    shed.told(now=0.1)
-    assert [s for s in range(16) if not shed.skip(s, now=0.2)] == [0, 4, 8, 12]
-    for _ in range(3):
-        shed.told(now=0.3)
-    assert shed.keep == gateway_load.SHED_MAX
-    shed.skip(0, now=0.3 + gateway_load.SHED_RELAX_S + 0.01)
-    assert shed.keep == gateway_load.SHED_MAX // 2
-    deaf = gateway_load._Shedding(obey=False)
-    deaf.told(now=0.0)
-    assert not any(deaf.skip(s, now=0.1) for s in range(8))
