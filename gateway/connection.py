@@ -22,6 +22,7 @@ from gateway.recorder import EpisodeRecorder
 from gateway.robot_session import RobotSession
 
 OUTBOUND_QUEUE = 512
+BACKLOG_AGE_S = 0.002  # a frame this late was buffered behind others: let the writer send its ack at once
 ERROR_BURST = 100  # errors a client may make at once before it is closed ...
 ERROR_REFILL_PER_S = 10.0  # ... and per second, sustained: sparse errors never add up to a close
 
@@ -104,6 +105,7 @@ class Connection:
     sync: ClockSync = field(default_factory=ClockSync)
     flow: FlowControl = field(default_factory=FlowControl)
     saving: asyncio.Future | None = None  # the last episode handed to the saver
+    behind: bool = True  # the last message was read late (a backlog): yield to the writer after queuing a reply
     _queue: asyncio.Queue = field(default_factory=lambda: asyncio.Queue(OUTBOUND_QUEUE))
 
     # -- outbound ------------------------------------------------------------------------------------
@@ -167,15 +169,15 @@ class Connection:
             except Exception:
                 seq = codec.peek_seq(raw)
                 raise
-            seq = getattr(message, "seq", None)
+            seq, self.behind = getattr(message, "seq", None), True
             if self.hello is None and message.type != "hello":
                 raise ProtocolError("hello_required", f"send hello first (got {message.type})", seq=seq,
                                     close_code=CLOSE_POLICY)
             await HANDLERS[message.type](self, message)
         except Exception as exc:  # noqa: BLE001 - every failure becomes one error reply
             self._fail(from_exception(exc, seq))
-        if not self._queue.empty():  # let the writer send it now, not after every frame already buffered
-            await asyncio.sleep(0)
+        if self.behind and not self._queue.empty():  # the writer sends it now, not after the frames buffered
+            await asyncio.sleep(0)  # behind it (a fresh frame has none: the reader waits, and the writer runs, anyway)
 
     def _fail(self, err: ProtocolError) -> None:
         self.error(err)

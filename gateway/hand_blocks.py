@@ -36,7 +36,7 @@ class _Layout:
 
     mask: np.ndarray  # uint8, 0xff on structural bytes, 0xf0 on a flag's byte, 0 on float payloads
     template: bytes  # what the masked bytes must equal
-    floats: np.ndarray  # intp index of every float payload byte, in row order (n, 8 values, 8 bytes each)
+    floats: np.ndarray  # (n, 64) intp: per joint row, the payload bytes of its 8 values in native byte order
     flags: np.ndarray | None  # intp index of each joint's flag byte
     counts: tuple[tuple[str, int], ...]
 
@@ -74,7 +74,8 @@ def _layout(sides: tuple[str, ...], n: int, flags: bool) -> tuple[bytes, _Layout
     index = np.array(floats, dtype=np.intp).reshape(-1, 8)
     if sys.byteorder == "little":  # each value's 8 bytes reversed: the gathered block is native float64 at once
         index = index[:, ::-1]
-    return bytes(out), _Layout(np.frombuffer(bytes(mask), np.uint8), bytes(out), index.ravel(),
+    return bytes(out), _Layout(np.frombuffer(bytes(mask), np.uint8), bytes(out),
+                               np.ascontiguousarray(index).reshape(-1, 64),
                                np.array(flag_at, dtype=np.intp) if flags else None,
                                tuple((side, n) for side in sides))
 
@@ -91,7 +92,8 @@ def _layouts() -> dict[int, list[_Layout]]:
 
 
 _LAYOUTS = _layouts()
-_ALL_VALID = 15
+_ALL_VALID = np.full(max(count for count, _ in JOINT_SETS.values()) * 2, 15, dtype=np.int64)  # flags omitted
+_ALL_VALID.flags.writeable = False  # shared by every frame that omits its flags (the recorder keeps references)
 
 
 def read(raw: bytes | memoryview) -> tuple[np.ndarray, np.ndarray, tuple[tuple[str, int], ...]] | None:
@@ -105,8 +107,7 @@ def read(raw: bytes | memoryview) -> tuple[np.ndarray, np.ndarray, tuple[tuple[s
             continue
         if i:  # a client keeps its layout: try this one first next time
             layouts.insert(0, layouts.pop(i))
-        rows = b[layout.floats].view(np.float64).reshape(-1, 8)
-        flags = (np.full(len(rows), _ALL_VALID, dtype=np.int64) if layout.flags is None
-                 else b[layout.flags].astype(np.int64))
+        rows = b[layout.floats].view(np.float64)
+        flags = _ALL_VALID[:len(rows)] if layout.flags is None else b[layout.flags].astype(np.int64)
         return rows, flags, layout.counts
     return None

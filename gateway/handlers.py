@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from backend.db.base import utcnow
-from gateway.connection import Connection, Episode
+from gateway.connection import BACKLOG_AGE_S, Connection, Episode
 from gateway.errors import CLOSE_POLICY, CLOSE_UNSUPPORTED, ProtocolError
 from gateway.frames import Calibration
 from gateway.hand_frames import HandFrameData
@@ -161,6 +161,7 @@ async def handle_hand_frame(conn: Connection, msg: HandFrameData) -> None:
     age = conn.sync.age_s(msg.t_client_ns, t_server)
     stale = age > MAX_FRAME_AGE_S
     conn.flow.saw(age, t_server)
+    conn.behind = age > BACKLOG_AGE_S
     conn.last_seq = seq
     episode = conn.episode
     if episode is not None:

@@ -104,11 +104,11 @@ def test_a_slow_client_clock_never_looks_like_a_backlog_but_a_backlog_does() -> 
     assert lags[-1] > OVERLOAD_AGE_S * 3  # a queue growing 0.5 s per s: ages grow as fast
 
 
-def test_an_ack_is_sent_before_the_next_frame_is_read() -> None:
-    """A reader with frames already buffered does not hold its acks until it has read them all."""
+def _ack_times(ages_s: list[float]) -> list[tuple[int, int]]:
+    """(acked seq, last frame read when the writer sent it) for frames fed back to back, each `age` (s) late."""
     async def scenario() -> list[tuple[int, int]]:
         h = Harness()
-        sent_at: list[tuple[int, int]] = []  # (acked seq, last frame read when the writer sent it)
+        sent_at: list[tuple[int, int]] = []
 
         async def send(data: bytes) -> None:
             msg = msgpack.unpackb(data)
@@ -116,10 +116,20 @@ def test_an_ack_is_sent_before_the_next_frame_is_read() -> None:
                 sent_at.append((msg["last_seq"], h.conn.last_seq))
 
         h.conn.send = send
+        h.conn.clock = lambda: NOW
         await h.feed(msgpack.packb(hello()))
-        for seq in range(9):  # back to back, as from a full socket buffer
-            await h.conn.receive(msgpack.packb(frame(seq)))
+        for seq, age in enumerate(ages_s):  # back to back, as from a full socket buffer
+            await h.conn.receive(msgpack.packb(frame(seq, t_ns=NOW - int(age * 1e9))))
         await h.conn.flush()
         return sent_at
 
-    assert run(scenario()) == [(2, 2), (5, 5), (8, 8)]
+    return run(scenario())
+
+
+def test_an_ack_is_sent_before_the_next_frame_is_read_when_frames_come_in_late() -> None:
+    """A reader behind (frames buffered, read late) does not hold its acks until it has read them all."""
+    assert _ack_times([0.0] + [0.005 * k for k in range(1, 9)]) == [(2, 2), (5, 5), (8, 8)]
+
+
+def test_fresh_frames_cost_no_extra_yield_their_acks_go_when_the_reader_waits() -> None:
+    assert _ack_times([0.0] * 9) == [(2, 8), (5, 8), (8, 8)]
