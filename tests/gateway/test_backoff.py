@@ -94,3 +94,17 @@ def test_the_sim_headset_honours_frames_dropped() -> None:
     assert summary.frames_dropped == 4 and len(seqs) == 20 == summary.frames_sent
     assert seqs == list(range(2, 41, 2)) and summary.frames_shed == 20  # every 2nd tracking frame; seq counts all
     assert headset.seq == 40
+
+
+def test_at_twice_the_capacity_the_rule_keeps_the_gateway_busy_and_the_latency_bounded() -> None:
+    """In the load-immune model (benchmarks/flow_control_model.py), 100 headsets at 90 Hz against 5,000 frames/s."""
+    import importlib
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    model = importlib.import_module("flow_control_model")
+    level = {"clients": 100, "rate": 90.0, "seconds": 6.0, "frame_s": 200e-6, "drop_s": 150e-6}
+    new, old = model.simulate(rule=model._SendRate, **level), model.simulate(rule=model.Halving, **level)
+    assert new["kept_fps"] > 0.85 * new["capacity_fps"] and new["p99_ms"] < 250 and new["busy_pct"] > 85
+    assert old["kept_fps"] < 0.75 * old["capacity_fps"]  # the rule before: a backlog, then idling
