@@ -175,7 +175,8 @@ class AWACConfig(CommonConfig):
     offline_updates: int = 3_000
     """Actor+critic updates on the demonstrations alone before going online."""
     awac_lambda: float = 1.0
-    """Temperature of the advantage weights exp(A / lambda)."""
+    """Temperature of the advantage weights exp(A / lambda). With normalize_adv, A is a fraction of |Q|
+    (a few hundredths), so lambda must be of that order for the weights to differ (fast: 0.02)."""
     exp_adv_max: float = 100.0
     """Clamp of the advantage weights."""
     normalize_adv: bool = True
@@ -286,7 +287,10 @@ _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "bc-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE},
     # same-state negatives make the InfoNCE term action-sensitive (the paper's form is state-only)
     "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8},
-    "awac": {"demo_ratio": 0.5, "critic_layer_norm": True},
+    # AWAC: with advantages divided by mean|Q| (normalize_adv), lambda 1 leaves every weight at ~1.02, so
+    # the actor clones its own failed replay as much as the demos (10-24 % on the bottle); lambda 0.02
+    # makes the weights tell good actions from bad (44 %), and its noise is capped as for BC+SAC.
+    "awac": {"demo_ratio": 0.5, "critic_layer_norm": True, "awac_lambda": 0.02, "log_std_max": -1.5},
 }
 PRESET_VALUES: dict[str, dict[str, Any]] = {"paper": _PAPER, "fast": _FAST}
 """Values every algorithm with the field takes under the preset."""
