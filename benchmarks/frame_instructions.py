@@ -1,0 +1,74 @@
+"""Instructions per frame of the gateway's and the floor's in-process work, counted by callgrind (load-immune).
+
+Runs gateway_frame_cost.py's two loops (floor: msgpack.unpackb + an ack every third frame; gateway:
+`Connection.receive` of a record-only episode) on FRAMES frames inside one `functools.reduce` call, so
+that `--toggle-collect=functools_reduce` counts that loop alone. Instructions per frame are the
+difference between two frame counts, divided by the difference:
+
+    for n in 100 600; do for side in floor gateway; do PYTHONHASHSEED=0 valgrind --tool=callgrind \
+      --collect-atstart=no --toggle-collect=functools_reduce --callgrind-out-file=/dev/null \
+      .venv/bin/python benchmarks/frame_instructions.py $side $n 2>&1 | grep Collected; done; done
+
+The connection's clock is frozen, so that no frame ever looks late on a starved machine (a late frame
+takes the flow-control path, which would make the count depend on the load). Instruction counts do not
+see the kernel or cache misses: NumPy's small-array calls cost more time per instruction than
+msgpack's decoder, so read them beside gateway_frame_cost.py's CPU times.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import functools
+import sys
+import time
+
+import msgpack
+from gateway_frame_cost import _floor, _frames, _gateway
+
+from gateway.connection import Connection
+
+WARM_FRAMES = 300
+
+
+async def _connection() -> tuple[Connection, asyncio.Task]:
+    async def send(data: str | bytes) -> None:
+        pass
+
+    async def close(code: int, reason: str) -> None:
+        pass
+
+    async def authenticate(token: str | None) -> str:
+        return "bench"
+
+    now = time.time_ns()
+    conn = Connection(send=send, close=close, authenticate=authenticate, clock=lambda: now)
+    writer = asyncio.get_running_loop().create_task(conn.writer())
+    await conn.receive(msgpack.packb({"type": "hello", "protocol": "1.0", "device": "bench", "joint_set": "openxr26",
+                                      "frame": "openxr", "rate_hz": 90}))
+    await conn.receive(msgpack.packb({"type": "start_episode", "dataset": "bench", "task": "bottle",
+                                      "control": "none"}))
+    return conn, writer
+
+
+def main() -> None:
+    side, frames = sys.argv[1], int(sys.argv[2])
+    loop = asyncio.new_event_loop()
+    conn, writer = loop.run_until_complete(_connection())
+    t0 = time.time_ns()
+
+    def work(raws: list[bytes]) -> object:
+        return _floor(raws) if side == "floor" else _gateway(conn, raws)
+
+    loop.run_until_complete(work(_frames(WARM_FRAMES, 0, t0)))
+    raws = _frames(frames, WARM_FRAMES, t0)
+    functools.reduce(lambda _, __: loop.run_until_complete(work(raws)), [None], None)  # the counted region
+    assert not conn.closed
+    if side == "gateway":
+        assert conn.episode.recorder.num_frames == WARM_FRAMES + frames
+    writer.cancel()
+    loop.run_until_complete(asyncio.gather(writer, return_exceptions=True))
+    loop.close()
+
+
+if __name__ == "__main__":
+    main()
