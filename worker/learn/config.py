@@ -277,10 +277,13 @@ _FAST_FINETUNE = {
     # - half of every batch from the demonstrations (RLPD symmetric sampling), and a TD3+BC anchor on
     #   the demo actions: without it the actor drifts off the demos within ~1k updates (0.6 -> 0.0).
     "demo_ratio": 0.5,
-    "bc_reg_weight": 2.5,
+    "bc_reg_weight": 10.0,
     # - and an anchor to the frozen BC policy on every batch state: the demo anchor alone leaves the
     #   states the demos never reach free, and there the policy drifted into the table (seed 215).
-    "prior_reg_weight": 2.5,
+    #   Both at 10, not 2.5: at 2.5 the first few hundred actor updates still moved the policy 3-4x its
+    #   BC error and success dipped to 0 (bottle seed 42: 25 -> 0 %, ball: 30 -> 0 %); at 10 the bottle
+    #   keeps its start (25 -> 70 %) and the ball ends higher (78 vs 74 %).
+    "prior_reg_weight": 10.0,
 }
 _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "sac": {**_FAST_SAC_FAMILY, "alpha": 0.01},
