@@ -147,3 +147,17 @@ def test_setup_flags_seeds_that_ran_with_different_configs() -> None:
     assert mixed_configs([odd, *runs[1:]]) == ["bottle cl-sac (actor_lr)"]
     assert "**Seeds ran with different configs**: bottle cl-sac (actor_lr)." in render(
         [odd, *runs[1:]], root=Path("r"), figure="c.png")
+
+
+def test_drop_below_start_compares_evaluations_around_the_actor_start() -> None:
+    from worker.bench.report import actor_start_step, drop_below_start
+    from worker.bench.results import EvalPoint
+
+    run = make_summary("cl-sac")
+    assert actor_start_step(run) == 3_000  # learning_starts 1,000 + 2,000 critic-only updates
+    points = [EvalPoint(step=s, wall_s=1.0, success_rate=v, mean_reward=0.0)
+              for s, v in ((2_000, 0.6), (4_000, 0.35), (6_000, 0.9))]
+    assert drop_below_start(run.model_copy(update={"evaluations": points})) == pytest.approx(0.25)
+    assert drop_below_start(run.model_copy(update={"evaluations": points[:1]})) is None  # nothing after
+    assert drop_below_start(make_summary("sac")) is None  # not BC-initialised
+    assert "| Worst drop below the BC start once the actor moves | N/A | N/A | N/A |" in table_iv(_runs(), "bottle")

@@ -73,6 +73,30 @@ def _curve_extreme(runs: list[RunSummary], pick: Callable[[list[float]], float])
     return _mean_std([pick([p.success_rate for p in r.evaluations]) for r in runs if r.evaluations], pct=True)
 
 
+def actor_start_step(run: RunSummary) -> int | None:
+    """The env step at which a BC-initialised actor starts to update (None for other algorithms)."""
+    cfg = run.config
+    if "critic_warmup_updates" not in cfg or "bc_updates" not in cfg:
+        return None
+    return int(cfg["learning_starts"] + cfg["critic_warmup_updates"] / max(1, cfg["updates_per_step"]))
+
+
+def drop_below_start(run: RunSummary) -> float | None:
+    """How far the worst evaluation after the actor starts falls below the last one before it (>= 0)."""
+    start = actor_start_step(run)
+    before = [p.success_rate for p in run.evaluations if start is not None and p.step < start]
+    after = [p.success_rate for p in run.evaluations if start is not None and p.step > start]
+    return max(0.0, before[-1] - min(after)) if before and after else None
+
+
+def _worst_drop(runs: list[RunSummary]) -> str:
+    drops = [(d, r.seed) for r in runs if (d := drop_below_start(r)) is not None]
+    if not drops:
+        return "N/A"
+    worst, seed = max(drops)
+    return f"{100 * worst:.0f} points (seed {seed})" if worst else "none"
+
+
 def _budget(runs: list[RunSummary]) -> str:
     unit = "updates" if runs and runs[0].algorithm == "bc" else "steps"
     return " / ".join(f"{b:,} {unit}" for b in sorted({r.budget_steps for r in runs})) or "–"
@@ -106,6 +130,7 @@ def table_iv(runs: list[RunSummary], task: str) -> str:
         rows["Final-evaluation successes, pooled (Wilson 95%)"].append(_pooled(group))
         rows["Best evaluation during training ± std"].append(_curve_extreme(group, max))
         rows["Lowest evaluation during training ± std"].append(_curve_extreme(group, min))
+        rows["Worst drop below the BC start once the actor moves"].append(_worst_drop(group))
         if name == "bc":
             iters, minutes = "N/A", f"{np.median([r.wall_s for r in group]) / 60:.1f}"
         else:
@@ -263,6 +288,9 @@ def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "
               "- **Best / lowest evaluation during training**: the highest and lowest success of the periodic "
               "evaluations (fewer episodes than the final one), averaged over seeds; a lowest far below BC is a "
               "collapse.",
+              "- **Worst drop below the BC start once the actor moves** (BC+SAC, CL-SAC): the last evaluation before "
+              "the actor starts updating (`learning_starts` + `critic_warmup_updates` steps) minus the lowest one "
+              "after it, worst seed; issue 13's bar is at most 10 points.",
               "- **Iteration**: one evaluation interval (`eval_every` environment steps). **Convergence**: the first "
               "evaluation at which success reaches θ (`convergence_threshold`, 0.8 by default) and stays at or above "
               "it for 3 consecutive evaluations. Runs that never converge are reported as *censored*, never dropped; "
