@@ -5,7 +5,7 @@ Runs gateway_frame_cost.py's two loops (floor: msgpack.unpackb + an ack every th
 that `--toggle-collect=functools_reduce` counts that loop alone. Instructions per frame are the
 difference between two frame counts, divided by the difference:
 
-    for n in 100 600; do for side in floor gateway; do PYTHONHASHSEED=0 valgrind --tool=callgrind \
+    for n in 100 400; do for side in floor gateway; do PYTHONHASHSEED=0 valgrind --tool=callgrind \
       --collect-atstart=no --toggle-collect=functools_reduce --callgrind-out-file=/dev/null \
       .venv/bin/python benchmarks/frame_instructions.py $side $n 2>&1 | grep Collected; done; done
 
