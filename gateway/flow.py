@@ -8,8 +8,10 @@ come in that old for SUSTAINED_S, the gateway is behind, and a frame older than 
 dropped: not validated, not recorded, not acknowledged, and reported in a `frames_dropped` message (the
 first drop of a run at once, then every DROP_REPORT_EVERY drops, the rest when the run ends, which is
 always before the next `ack`). A burst of late frames from a client or network that stalled drains in
-a few ms and loses nothing; a backlog drains at the cost of reading it, and a client that is told
-sends fewer frames (docs/protocol.md 1.10).
+a few ms and loses nothing; a backlog drains at the cost of reading it (the WebSocket framing is paid
+for a dropped frame too), so it is the clients that must send less: every `ack` carries its frame's
+age (`age_ms`), which tells them long before anything is dropped (docs/protocol.md 1.10,
+gateway/backoff.py).
 """
 
 from __future__ import annotations

@@ -133,3 +133,9 @@ def test_an_ack_is_sent_before_the_next_frame_is_read_when_frames_come_in_late()
 
 def test_fresh_frames_cost_no_extra_yield_their_acks_go_when_the_reader_waits() -> None:
     assert _ack_times([0.0] * 9) == [(2, 8), (5, 8), (8, 8)]
+
+
+def test_every_ack_says_how_late_its_frame_arrived() -> None:
+    ages = [0.0, 0.0, 0.004, 0.0, 0.01, 0.025, 0.0, 0.0, 0.0]
+    _, replies = _stream(ages)
+    assert [(m["last_seq"], m["age_ms"]) for m in replies if m["type"] == "ack"] == [(2, 4.0), (5, 25.0), (8, 0.0)]
