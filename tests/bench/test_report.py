@@ -161,3 +161,12 @@ def test_drop_below_start_compares_evaluations_around_the_actor_start() -> None:
     assert drop_below_start(run.model_copy(update={"evaluations": points[:1]})) is None  # nothing after
     assert drop_below_start(make_summary("sac")) is None  # not BC-initialised
     assert "| Worst drop below the BC start once the actor moves | N/A | N/A | N/A |" in table_iv(_runs(), "bottle")
+
+
+def test_every_run_table_lists_each_seed_with_its_curve_and_final_interval() -> None:
+    from worker.bench.report import runs_table
+
+    table = runs_table(_runs())
+    rows = [line for line in table.splitlines()[2:] if "| Ours (CL-SAC) |" in line]
+    assert len(rows) == 3 and rows[0].startswith("| bottle | Ours (CL-SAC) | 42 |")
+    assert all("% (" in row and "–)" not in row for row in rows)  # a Wilson interval per run
