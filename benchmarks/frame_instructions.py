@@ -22,38 +22,16 @@ import functools
 import sys
 import time
 
-import msgpack
-from gateway_frame_cost import _floor, _frames, _gateway
-
-from gateway.connection import Connection
+from gateway_frame_cost import _floor, _frames, _gateway, record_only_connection
 
 WARM_FRAMES = 300
-
-
-async def _connection() -> tuple[Connection, asyncio.Task]:
-    async def send(data: str | bytes) -> None:
-        pass
-
-    async def close(code: int, reason: str) -> None:
-        pass
-
-    async def authenticate(token: str | None) -> str:
-        return "bench"
-
-    now = time.time_ns()
-    conn = Connection(send=send, close=close, authenticate=authenticate, clock=lambda: now)
-    writer = asyncio.get_running_loop().create_task(conn.writer())
-    await conn.receive(msgpack.packb({"type": "hello", "protocol": "1.0", "device": "bench", "joint_set": "openxr26",
-                                      "frame": "openxr", "rate_hz": 90}))
-    await conn.receive(msgpack.packb({"type": "start_episode", "dataset": "bench", "task": "bottle",
-                                      "control": "none"}))
-    return conn, writer
 
 
 def main() -> None:
     side, frames = sys.argv[1], int(sys.argv[2])
     loop = asyncio.new_event_loop()
-    conn, writer = loop.run_until_complete(_connection())
+    now = time.time_ns()  # the connection's frozen clock
+    conn, writer = loop.run_until_complete(record_only_connection(clock=lambda: now))
     t0 = time.time_ns()
 
     def work(raws: list[bytes]) -> object:

@@ -22,11 +22,16 @@ import json
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import msgpack
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+if TYPE_CHECKING:
+    from gateway.connection import Connection
 
 YIELD_EVERY = 100  # frames between yields to the loop (the writer task sends the queued acks then)
 
@@ -70,7 +75,8 @@ async def _gateway(conn: object, raws: list[bytes]) -> float:
     return time.process_time() - c0
 
 
-async def _measure(frames: int, rounds: int) -> dict:
+async def record_only_connection(clock: Callable[[], int] = time.time_ns) -> tuple[Connection, asyncio.Task]:
+    """A `Connection` with no socket, in a record-only episode, and its writer task (acks go nowhere)."""
     from gateway.connection import Connection
 
     async def send(data: str | bytes) -> None:
@@ -82,12 +88,17 @@ async def _measure(frames: int, rounds: int) -> dict:
     async def authenticate(token: str | None) -> str:
         return "bench"
 
-    conn = Connection(send=send, close=close, authenticate=authenticate)
-    writer = asyncio.create_task(conn.writer())
+    conn = Connection(send=send, close=close, authenticate=authenticate, clock=clock)
+    writer = asyncio.get_running_loop().create_task(conn.writer())
     await conn.receive(msgpack.packb({"type": "hello", "protocol": "1.0", "device": "bench", "joint_set": "openxr26",
                                       "frame": "openxr", "rate_hz": 90}))
     await conn.receive(msgpack.packb({"type": "start_episode", "dataset": "bench", "task": "bottle",
                                       "control": "none"}))
+    return conn, writer
+
+
+async def _measure(frames: int, rounds: int) -> dict:
+    conn, writer = await record_only_connection()
     t0 = time.time_ns()
     floor, gateway = [], []
     for r in range(rounds):
