@@ -65,7 +65,7 @@ def run_system(*, start_worker: bool = True, robot_task: str = "bottle") -> int:
     from worker.preflight import check_broker, check_port_free
 
     settings = get_settings()
-    check_database(get_engine())
+    check_database(get_engine(), schema=False)  # migrated below, once the other checks pass
     check_broker(settings.broker_url)
     check_port_free(settings.api_host, settings.api_port, "api_port")
     check_port_free(settings.api_host, settings.gateway_port, "gateway_port")

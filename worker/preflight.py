@@ -20,6 +20,33 @@ def check_broker(url: str, timeout: float = 3.0) -> None:
                           "Start Redis or unset DEXLAB_BROKER_URL to use the embedded broker.") from exc
 
 
+def declare_queues(url: str, names: list[str], attempts: int = 5) -> None:
+    """Declare the queues a worker consumes before Celery does, retrying a lost creation race.
+
+    The embedded broker (kombu's SQLAlchemy transport) creates its tables and a queue's row on first
+    use; workers started together on a fresh broker race for both, and a loser stops with "table
+    kombu_queue already exists" or "UNIQUE constraint failed: kombu_queue.name". Declaring here, on a
+    fresh connection per attempt, finds the winner's table and rows instead.
+    """
+    import time
+
+    from kombu import Connection, Queue
+    from sqlalchemy.exc import IntegrityError, OperationalError
+
+    if not url.startswith("sqla+"):
+        return  # Redis declares idempotently
+    for attempt in range(attempts):
+        try:
+            with Connection(url) as conn:
+                for name in names:
+                    Queue(name, channel=conn.default_channel).declare()
+            return
+        except (IntegrityError, OperationalError):
+            if attempt == attempts - 1:
+                raise
+            time.sleep(0.05 * (attempt + 1))
+
+
 def check_port_free(host: str, port: int, setting: str) -> None:
     """Raise ConfigError when `port` is already taken on `host`."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:

@@ -42,7 +42,7 @@ def db_upgrade(revision: str = typer.Argument("head")) -> None:
     from backend.db import migrate
     from backend.db.engine import check_database, get_engine
 
-    check_database(get_engine())
+    check_database(get_engine(), schema=False)
     migrate.upgrade(revision)
     typer.echo(f"database at revision {migrate.current_revision()}")
 
@@ -53,7 +53,7 @@ def db_downgrade(revision: str = typer.Argument(..., help="Target revision, or '
     from backend.db import migrate
     from backend.db.engine import check_database, get_engine
 
-    check_database(get_engine())
+    check_database(get_engine(), schema=False)
     migrate.downgrade(revision)
     typer.echo(f"database at revision {migrate.current_revision()}")
 
@@ -64,7 +64,7 @@ def db_current() -> None:
     from backend.db import migrate
     from backend.db.engine import check_database, get_engine
 
-    check_database(get_engine())
+    check_database(get_engine(), schema=False)
     typer.echo(migrate.current_revision() or "none")
 
 
@@ -154,11 +154,12 @@ def worker(
 
     from backend.config import get_settings
     from backend.db.engine import check_database, get_engine
-    from worker.preflight import check_broker
+    from worker.preflight import check_broker, declare_queues
 
     settings = get_settings()
     check_database(get_engine())
     check_broker(settings.broker_url)
+    declare_queues(settings.broker_url, [q for q in queues.split(",") if q])
     from worker.celery_app import app as celery_app
 
     node = name or f"worker-{os.getpid()}@%h"

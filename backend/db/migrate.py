@@ -29,6 +29,13 @@ def downgrade(revision: str, database_url: str | None = None) -> None:
     command.downgrade(alembic_config(database_url), revision)
 
 
+def head_revision() -> str | None:
+    """The newest revision in `migrations/`: the schema this code expects."""
+    from alembic.script import ScriptDirectory
+
+    return ScriptDirectory.from_config(alembic_config()).get_current_head()
+
+
 def current_revision(database_url: str | None = None) -> str | None:
     """The revision the database is at, or None when it has never been migrated."""
     from alembic.runtime.migration import MigrationContext

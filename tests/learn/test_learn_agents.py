@@ -113,3 +113,30 @@ def test_actor_lr_ramps_from_zero_after_the_critic_warmup_then_decays():
     assert trainer._actor_lr_fraction(step=125) == pytest.approx(0.5 * (1 - 0.125))
     trainer.updates = 500  # past the ramp: the decay alone
     assert trainer._actor_lr_fraction(step=500) == pytest.approx(0.5)
+
+
+def test_q_weight_ramps_over_the_first_actor_updates_and_survives_a_checkpoint():
+    cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "cl_hidden_sizes": [16],
+                                                          "policy_delay": 1, "q_weight_warmup_updates": 4}))
+    agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
+    weights = []
+    for _ in range(6):
+        weights.append(agent._q_weight())
+        agent.update(_batch(), _batch())
+    assert weights == pytest.approx([0.25, 0.5, 0.75, 1.0, 1.0, 1.0])
+    resumed = CLSAC(cfg, 20, 8, torch.device("cpu"))
+    resumed.load_state_dict(agent.state_dict())
+    assert resumed.actor_updates == 6 and resumed._q_weight() == 1.0
+
+
+def test_prior_shift_diagnostics_are_zero_at_the_prior_and_signed_after_a_move():
+    cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "cl_hidden_sizes": [16]}))
+    agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
+    agent.freeze_prior()
+    demos = _batch(64)
+    at_prior = agent.diagnostics(demos)
+    assert at_prior["diag/prior_bias"] == 0.0 and {f"shift/a{i}" for i in range(8)} <= set(at_prior)
+    with torch.no_grad():
+        agent.actor.net[-1].bias[2] -= 0.5  # pre-tanh mean of action 2 down: every state's a2 falls
+    moved = agent.diagnostics(demos)
+    assert moved["shift/a2"] < -0.05 and moved["diag/prior_bias"] == pytest.approx(-moved["shift/a2"])

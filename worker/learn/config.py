@@ -132,6 +132,11 @@ class BCSACConfig(SACConfig):
     actor_lr_warmup_updates: int = 0
     """Ramp the actor's learning rate linearly from 0 over this many updates after the critic warmup (0 =
     off): the critic then sees the policy's first moves before the actor can exploit its errors there."""
+    q_weight_warmup_updates: int = 0
+    """Ramp the weight of the SAC term (lambda of eq. 10) linearly from 0 to 1 over this many actor
+    updates (0 = off, lambda = 1 throughout). The anchors and the Q-term balance within a few hundred
+    updates at any learning rate, so a smaller rate does not soften the first move; a smaller lambda
+    does: the policy then leaves BC only as far as the critic, trained on its latest data, supports."""
     bc_reg_weight: float = 0.0
     """Weight of a TD3+BC-style MSE to the demo actions in the actor loss (0 = off, as in the paper)."""
     prior_reg_weight: float = 0.0

@@ -35,6 +35,7 @@ class SAC:
         self.alpha_opt = adam([self.log_alpha], cfg.lr) if cfg.autotune else None
         self.needs_expert_batch = getattr(cfg, "bc_reg_weight", 0.0) > 0
         self.critic_updates = 0
+        self.actor_updates = 0
         self.prior_weight = getattr(cfg, "prior_reg_weight", 0.0)
         self.prior = copy.deepcopy(self.actor).requires_grad_(False) if self.prior_weight else None
 
@@ -78,7 +79,8 @@ class SAC:
     ) -> dict[str, torch.Tensor]:
         action, log_prob, mean_action = self.actor.sample(obs)  # reparameterisation trick
         q_pi = self.critic(obs, action, detach_params=True).min(0).values
-        sac_term = (alpha * log_prob - q_pi).mean()
+        sac_term = (alpha * log_prob - q_pi).mean() * self._q_weight()
+        self.actor_updates += 1
         loss, metrics = self.actor_objective(sac_term, q_pi, expert, self._prior_loss(obs, mean_action))
         self.actor_opt.zero_grad()
         loss.backward()
@@ -95,6 +97,11 @@ class SAC:
             self.alpha_opt.step()
             metrics["losses/alpha_loss"] = alpha_loss.detach()
         return metrics
+
+    def _q_weight(self) -> float:
+        """lambda of eq. (10): 1, or its ramp over the first q_weight_warmup_updates actor updates."""
+        ramp = getattr(self.cfg, "q_weight_warmup_updates", 0)
+        return min(1.0, (self.actor_updates + 1) / ramp) if ramp else 1.0
 
     def freeze_prior(self) -> None:
         """Keep the actor as it is now (after BC) as the prior of ``prior_reg_weight``."""
@@ -146,6 +153,9 @@ class SAC:
         drifts from the demos is the critic being exploited off the data. ``entropy_share``:
         alpha * |log pi| over |Q| at the policy's actions, the weight of the entropy term in the actor
         loss. ``log_std``: the mean log-std, i.e. the exploration noise the collection uses.
+        ``prior_bias``: the largest |mean signed shift| of one action dimension from the frozen BC policy
+        (``shift/a<i>`` per dimension). The arm's actions are joint increments, so a small shift that
+        every state shares adds up over an episode where an MSE of the same size would not.
         """
         _, log_std = self.actor(demos.obs)
         action, log_prob, det = self.actor.sample(demos.obs)
@@ -161,12 +171,23 @@ class SAC:
             "diag/log_std": float(log_std.mean()),
             "diag/policy_entropy": float(-log_prob.mean()),
             "diag/action_saturation": float((det.abs() > 0.99).float().mean()),
+            **self._prior_shift(demos.obs, det),
         }
+
+    def _prior_shift(self, obs: torch.Tensor, det: torch.Tensor) -> dict[str, float]:
+        """Mean signed shift of each action dimension from the frozen BC policy (empty without a prior)."""
+        if self.prior is None:
+            return {}
+        shift = (det - self.prior.deterministic(obs)).mean(0)
+        out = {f"shift/a{i}": float(v) for i, v in enumerate(shift)}
+        out["diag/prior_bias"] = float(shift.abs().max())
+        return out
 
     def state_dict(self) -> dict:
         out = {name: getattr(self, name).state_dict() for name in self._stateful()}
         out["log_alpha"] = self.log_alpha.detach().clone()
         out["critic_updates"] = self.critic_updates
+        out["actor_updates"] = self.actor_updates
         return out
 
     def load_state_dict(self, state: dict) -> None:
@@ -175,6 +196,7 @@ class SAC:
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
         self.critic_updates = int(state.get("critic_updates", 0))
+        self.actor_updates = int(state.get("actor_updates", 0))
 
     def _stateful(self) -> list[str]:
         names = ["actor", "critic", "critic_target", "actor_opt", "critic_opt"]
