@@ -109,3 +109,16 @@ def test_trained_policy_bytes_reproduce_result_tensors(tmp_path):
     policy = LoadedPolicy.from_bytes(result.policy_bytes, result.policy_config)
     w = result.policy_tensors["layers.0.weight"].numpy()
     np.testing.assert_array_equal(policy.layers[0][0], w)
+
+
+def test_awac_with_bc_updates_clones_before_its_offline_phase(tmp_path):
+    def first_demo_mse(**overrides) -> float:
+        hooks = RecordingHooks()
+        train("awac", tmp_path / str(len(overrides)), hooks=hooks, total_env_steps=60, eval_every=0,
+              checkpoint_every=0, **overrides)
+        first = next(m for _, m in hooks.logs if "diag/demo_mse" in m)
+        assert "diag/awac_weight_mean" in first
+        return first["diag/demo_mse"]
+
+    cloned = first_demo_mse(bc_updates=300, init_log_std=-3.0, actor_lr=3e-5)
+    assert cloned < 0.5 * first_demo_mse()

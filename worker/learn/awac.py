@@ -28,7 +28,7 @@ class AWAC:
         ).to(device)
         self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden_sizes, layer_norm=cfg.critic_layer_norm).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_opt = adam(self.actor.parameters(), cfg.lr)
+        self.actor_opt = adam(self.actor.parameters(), cfg.actor_lr or cfg.lr)
         self.critic_opt = adam(self.critic.parameters(), cfg.lr)
 
     @torch.no_grad()

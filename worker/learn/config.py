@@ -177,6 +177,18 @@ class AWACConfig(CommonConfig):
     """Env steps collected before online updates start."""
     updates_per_step: int = 1
     """Gradient updates per env step."""
+    bc_updates: int = 0
+    """Behaviour-cloning updates of the actor's mean before the offline phase (0 = off, the paper's AWAC
+    learns its actor by weighted likelihood alone). The likelihood fit of 15 demos stays ~10x less precise
+    than BC's (demo-action MSE 0.017 against 0.0014 on the ball) and that imprecision is a failed grasp."""
+    bc_lr: float = 1e-3
+    """Adam learning rate of that BC phase."""
+    bc_weight_decay: float = 0.0
+    """Adam weight decay of that BC phase."""
+    init_log_std: float = -1.0
+    """After BC (bc_updates > 0), the actor's log-std is reset to this constant."""
+    actor_lr: float | None = None
+    """Adam learning rate of the actor (None = lr); a BC-initialised actor wants a small one, as in BC+SAC."""
     offline_updates: int = 3_000
     """Actor+critic updates on the demonstrations alone before going online."""
     awac_lambda: float = 1.0

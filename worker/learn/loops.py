@@ -140,9 +140,9 @@ class OffPolicyTrainer:
         self.pretrain_metrics: dict[str, float] = {}
 
     def pretrain(self, should_stop: StopFn) -> None:
-        """Phase 1: BC for BC+SAC / CL-SAC, offline actor-critic updates on the demos for AWAC."""
+        """Phase 1: BC for BC+SAC / CL-SAC (and AWAC with bc_updates), then AWAC's offline updates on the demos."""
         cfg = self.cfg
-        if self.algo in ("bc-sac", "cl-sac"):
+        if self.algo in ("bc-sac", "cl-sac") or (self.algo == "awac" and cfg.bc_updates):
             loss = pretrain(
                 self.agent.actor,
                 self.demos,
@@ -153,14 +153,15 @@ class OffPolicyTrainer:
                 should_stop,
             )
             self.agent.actor.reset_log_std(cfg.init_log_std)
-            self.agent.freeze_prior()
             self.pretrain_metrics = {"losses/bc_loss": loss}
+        if self.algo in ("bc-sac", "cl-sac"):
+            self.agent.freeze_prior()
         elif self.algo == "awac":
             for i in range(cfg.offline_updates):
                 self.last = self.agent.update(self.demos.sample(cfg.batch_size))
                 if i % 100 == 0 and should_stop():
                     break
-            self.pretrain_metrics = _floats(self.last)
+            self.pretrain_metrics = {**self.pretrain_metrics, **_floats(self.last)}
 
     def step(self, step: int) -> None:
         cfg = self.cfg
