@@ -1,7 +1,8 @@
 """AWAC (Nair et al. 2020), CORL-style, on the shared squashed-Gaussian actor and fused twin critic.
 
 Critic: plain TD target with the policy's next action (no entropy term). Actor: weighted likelihood
-  L = -E[ w(s, a) log pi(a | s) ],  w = min(exp(A / lambda), exp_adv_max),  A = Q(s, a) - Q(s, a_pi).
+  L = -E[ w(s, a) log pi(a | s) ],  w = min(exp(A / lambda), exp_adv_max),  A = Q(s, a) - Q(s, a_pi),
+or (``actor_loss="mse"``) the weighted squared error of the mean action, a fixed-variance likelihood.
 With ``normalize_adv`` A is divided by mean|Q| of the batch so lambda does not depend on the reward
 scale (the +1000 success reward makes raw advantages of order 1e3 and every weight saturate).
 The runner first trains on the demonstrations alone (``offline_updates``), then online with demo mixing.
@@ -56,7 +57,7 @@ class AWAC:
                 if self.cfg.normalize_adv:
                     advantage = advantage / q_data.abs().mean().clamp_min(1e-6)
                 weights = torch.exp(advantage / self.cfg.awac_lambda).clamp_max(self.cfg.exp_adv_max)
-            actor_loss = -(weights * self.actor.log_prob(batch.obs, batch.actions)).mean()
+            actor_loss = (weights * self._actor_error(batch)).mean()
             self.actor_opt.zero_grad()
             actor_loss.backward()
             self.actor_opt.step()
@@ -65,6 +66,12 @@ class AWAC:
             )
         polyak(self.critic_target, self.critic, self.cfg.tau)
         return metrics
+
+    def _actor_error(self, batch: Batch) -> torch.Tensor:
+        """Per-sample loss the advantage weights multiply: -log pi(a|s), or the mean action's squared error."""
+        if self.cfg.actor_loss == "mse":
+            return (self.actor.deterministic(batch.obs) - batch.actions).pow(2).mean(-1)
+        return -self.actor.log_prob(batch.obs, batch.actions)
 
     def state_dict(self) -> dict:
         return {name: getattr(self, name).state_dict() for name in self._stateful()}

@@ -194,6 +194,10 @@ class AWACConfig(CommonConfig):
     awac_lambda: float = 1.0
     """Temperature of the advantage weights exp(A / lambda). With normalize_adv, A is a fraction of |Q|
     (a few hundredths), so lambda must be of that order for the weights to differ (fast: 0.02)."""
+    actor_loss: Literal["likelihood", "mse"] = "likelihood"
+    """The weighted regression of the actor: -w log pi(a|s) (the paper's AWAC), or w * ||tanh mean(s) - a||^2,
+    the likelihood of a fixed-variance policy (AWR's form): with all weights 1 it is exactly BC, so the
+    actor keeps BC's precision, where the learned-variance likelihood over 15 demos did not."""
     exp_adv_max: float = 100.0
     """Clamp of the advantage weights."""
     normalize_adv: bool = True
@@ -301,6 +305,10 @@ _FAST_FINETUNE = {
     #   BC error and success dipped to 0 (bottle seed 42: 25 -> 0 %, ball: 30 -> 0 %); at 10 the bottle
     #   keeps its start (25 -> 70 %) and the ball ends higher (78 vs 74 %).
     "prior_reg_weight": 10.0,
+    # - and lambda (the SAC term's weight) ramped from 0 over the first 2,000 actor updates: even at 10 the
+    #   first ~300 updates shifted one joint's increments by -0.04 on every state (a bias that adds up over
+    #   an episode) and the ball dipped 30 -> 0 %; with the ramp it went 30 -> 85 %, and no run dipped.
+    "q_weight_warmup_updates": 2_000,
 }
 _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "sac": {**_FAST_SAC_FAMILY, "alpha": 0.01},
