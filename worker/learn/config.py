@@ -317,8 +317,11 @@ _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8},
     # AWAC: with advantages divided by mean|Q| (normalize_adv), lambda 1 leaves every weight at ~1.02, so
     # the actor clones its own failed replay as much as the demos (10-24 % on the bottle); lambda 0.02
-    # makes the weights tell good actions from bad (44 %), and its noise is capped as for BC+SAC.
-    "awac": {"demo_ratio": 0.5, "critic_layer_norm": True, "awac_lambda": 0.02, "log_std_max": -1.5},
+    # makes the weights tell good actions from bad (44 %), and its noise is capped as for BC+SAC. Its
+    # learned-variance likelihood never reached BC's precision (ball: demo MSE 0.017, 0 %), so the actor
+    # starts from BC as in BC+SAC and regresses its mean action with the advantage weights (ball 0 -> 100 %).
+    "awac": {"demo_ratio": 0.5, "critic_layer_norm": True, "awac_lambda": 0.02, "log_std_max": -1.5,
+             "bc_updates": 3_000, "init_log_std": -3.0, "actor_lr": 3e-5, "actor_loss": "mse"},
 }
 PRESET_VALUES: dict[str, dict[str, Any]] = {"paper": _PAPER, "fast": _FAST}
 """Values every algorithm with the field takes under the preset."""
