@@ -6,6 +6,11 @@ paper's settings (auto-alpha, lr 7.3e-4, raw rewards, no BC anchor) the demo-act
 ~100 actor updates; with the fast preset it stays within a few times its BC value. (The fake task's
 returns are no guard: its BC policy never succeeds and its return is dominated by a drift the 3 demos do
 not cover, so success is checked on the real tasks by the reproduction instead.)
+
+The second failure was subtler: with the anchors on, the first few hundred actor updates still moved
+one action dimension by the same amount on every state (the ball's joint-2 increments by -0.04), which
+an MSE barely sees but an episode of joint increments adds up. ``diag/prior_bias`` is that shift; the
+fast preset's lambda ramp keeps it at ~0.01 on the fake task, without the ramp it reaches ~0.05.
 """
 
 import pytest
@@ -24,9 +29,13 @@ BURST = {
 }
 
 
+def _curve(algo: str, tmp_path, preset: str, key: str = "diag/demo_mse", **overrides) -> dict[int, float]:
+    _, hooks = train(algo, tmp_path, preset=preset, **{**BURST, **overrides})
+    return {step: m[key] for step, m in hooks.logs if key in m}
+
+
 def _demo_mse(algo: str, tmp_path, preset: str) -> dict[int, float]:
-    _, hooks = train(algo, tmp_path, preset=preset, **BURST)
-    return {step: m["diag/demo_mse"] for step, m in hooks.logs if "diag/demo_mse" in m}
+    return _curve(algo, tmp_path, preset)
 
 
 @pytest.mark.parametrize("algo", ["bc-sac", "cl-sac"])
@@ -40,3 +49,15 @@ def test_guard_detects_the_collapse_of_the_paper_settings(tmp_path):
     """The same burst under the paper preset leaves the demonstrations: the guard above can fail."""
     mse = _demo_mse("bc-sac", tmp_path, "paper")
     assert max(mse.values()) > 20 * mse[100], mse
+
+
+@pytest.mark.parametrize("algo", ["bc-sac", "cl-sac"])
+def test_fast_preset_does_not_shift_an_action_dimension_on_every_state(algo, tmp_path):
+    bias = _curve(algo, tmp_path, "fast", "diag/prior_bias")
+    assert max(bias.values()) <= 0.025, bias
+
+
+def test_the_shift_guard_detects_the_unramped_first_updates(tmp_path):
+    """Without the lambda ramp the same burst shifts a dimension ~0.05: the guard above can fail."""
+    bias = _curve("bc-sac", tmp_path, "fast", "diag/prior_bias", q_weight_warmup_updates=0)
+    assert max(bias.values()) > 0.025, bias
