@@ -143,6 +143,10 @@ class BCSACConfig(SACConfig):
     """Weight of an MSE between the actor's mean action and the frozen BC policy's on every batch state
     (replay too, not only the demos): the demo anchor alone leaves the policy free on the states the
     demos never reach, where the collapse happens (demo MSE stays ~0.004 while success falls to 0)."""
+    prior_ema_tau: float = 0.0
+    """After each actor update, move the frozen prior toward the actor by this Polyak fraction (0 = the BC
+    policy stays the prior). A small value turns the anchor into a trust region around the recent policy,
+    so a weak BC start does not cap how far fine-tuning can go."""
     expert_batch_size: int = 256
     """Expert pairs per batch of the auxiliary actor terms (InfoNCE, BC regulariser), without replacement."""
     q_norm: Literal["mean_abs", "none"] = "mean_abs"

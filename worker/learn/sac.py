@@ -89,6 +89,8 @@ class SAC:
                 self.actor.parameters(), self.cfg.actor_grad_clip
             )
         self.actor_opt.step()
+        if self.prior is not None and getattr(self.cfg, "prior_ema_tau", 0.0):
+            polyak(self.prior, self.actor, self.cfg.prior_ema_tau)
         metrics["losses/actor_loss"] = loss.detach()
         if self.alpha_opt is not None:
             alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
