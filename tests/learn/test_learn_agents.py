@@ -140,3 +140,18 @@ def test_prior_shift_diagnostics_are_zero_at_the_prior_and_signed_after_a_move()
         agent.actor.net[-1].bias[2] -= 0.5  # pre-tanh mean of action 2 down: every state's a2 falls
     moved = agent.diagnostics(demos)
     assert moved["shift/a2"] < -0.05 and moved["diag/prior_bias"] == pytest.approx(-moved["shift/a2"])
+
+
+def test_prior_ema_tau_moves_the_prior_toward_the_actor_only_when_set():
+    def prior_gap(tau: float) -> float:
+        torch.manual_seed(0)
+        cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "cl_hidden_sizes": [16],
+                                                              "policy_delay": 1, "prior_ema_tau": tau}))
+        agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
+        agent.freeze_prior()
+        for _ in range(3):
+            agent.update(_batch(), _batch())
+        return sum((a - p).abs().sum().item() for a, p in
+                   zip(agent.actor.parameters(), agent.prior.parameters(), strict=True))
+
+    assert prior_gap(0.0) > 0 and prior_gap(1.0) == 0.0
