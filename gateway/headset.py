@@ -57,6 +57,8 @@ class HeadsetOptions:
     rate_hz: float = 60.0
     fast: bool = False
     seed: int = 0
+    spread: bool = False
+    """Pick the episodes' reset seeds so the object placements cover the workspace (gateway.placements)."""
     encoding: str = "msgpack"
     joint_set: str = "openxr26"
     frame: str = "openxr"
@@ -220,13 +222,22 @@ class Headset:
             await client.expect("welcome")
             await client.send({"type": "calibrate", "transform": SIM_CALIBRATION.as_pose()})
             await client.expect("calibrated")
-            for k in range(o.episodes):
-                result = await self._episode(client, o.seed * 1000 + k)
+            for episode_seed in self.episode_seeds():
+                result = await self._episode(client, episode_seed)
                 self.summary.results.append(result)
                 self.on_episode(result)
             client.reader.cancel()
         self.summary.seconds = time.monotonic() - start
         return self.summary
+
+    def episode_seeds(self) -> list[int]:
+        """Reset seeds of the episodes to record: consecutive from seed * 1000, or spread over the workspace."""
+        o = self.opts
+        if o.spread:
+            from gateway.placements import spread_seeds
+
+            return spread_seeds(o.task, o.seed * 1000, o.episodes)
+        return [o.seed * 1000 + k for k in range(o.episodes)]
 
     async def _episode(self, client: _Client, seed: int) -> EpisodeResult:
         o = self.opts

@@ -71,6 +71,8 @@ def sim_headset(
     reorder: float = typer.Option(0.0, "--reorder", min=0.0, max=1.0, help="Probability a frame is sent late."),
     encoding: str = typer.Option("msgpack", "--encoding", help="msgpack (binary frames) or json (text)."),
     seed: int = typer.Option(0, "--seed", help="Seed of the episodes and the fault model."),
+    spread: bool = typer.Option(False, "--spread", help="Object placements spread over the workspace, as an "
+                                "operator told to vary them would (default: random placements)."),
 ) -> None:
     """Stream the scripted expert's hands to the gateway like a headset would, and label each episode."""
     import asyncio
@@ -90,7 +92,7 @@ def sim_headset(
         raise ConfigError("encoding", f"unknown encoding {encoding!r}", "Use msgpack or json.")
     base = url or settings.resolved_gateway_url()
     opts = HeadsetOptions(url=base, token=raw, task=task, dataset=dataset, episodes=episodes, rate_hz=rate,
-                          fast=fast, seed=seed, encoding=encoding,
+                          fast=fast, seed=seed, spread=spread, encoding=encoding,
                           faults=Faults(jitter_s=jitter / 1000, drop=drop, reorder=reorder,
                                         tracking_loss=tracking_loss))
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),

@@ -30,6 +30,7 @@ from worker.bench.plan import Job, ReproduceOptions
 from worker.bench.results import RunSummary, canonical, write_result
 from worker.bench.summary import summarise
 from worker.jobs.dispatch import send_run
+from worker.learn.evaluation import EVAL_SEED_OFFSET
 
 DEXLAB = [sys.executable, "-m", "backend.cli"]
 
@@ -40,6 +41,19 @@ def usable_demos(dataset: str) -> int:
         return int(session.scalar(select(func.count()).select_from(Episode).join(Dataset).where(
             Dataset.name == dataset, Episode.status == EpisodeStatus.complete.value,
             Episode.label == EpisodeLabel.success.value)) or 0)
+
+
+def demo_seed(recorded: int) -> int:
+    """The sim-headset seed of the next recording batch: its episodes reset from demo_seed * 1000 on.
+
+    Until 2026-12-18 this was 1000 * (recorded + 1), whose reset seeds 1,000,000 + k are the evaluation
+    seeds of run seeds 0, 1, ...: those runs were evaluated partly on their own demonstrations. Now the
+    reset seeds stay below EVAL_SEED_OFFSET, which no evaluation of a non-negative run seed reaches.
+    """
+    seed = recorded + 1
+    if (seed + 1) * 1000 > EVAL_SEED_OFFSET:
+        raise ValueError(f"{recorded} demos recorded: the next batch would reach the evaluation seeds")
+    return seed
 
 
 def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,
@@ -65,7 +79,7 @@ def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,
                 say(f"recording {batch} demos of {task} through the gateway into {name!r}")
                 subprocess.run([*DEXLAB, "sim-headset", "--task", task, "--dataset", name, "--episodes",
                                 str(batch), "--rate", str(opts.headset_rate), "--fast", "--token", str(token),
-                                "--seed", str(1000 * (recorded + 1))], check=True)
+                                "--seed", str(demo_seed(recorded))], check=True)
                 recorded += batch
                 have = usable_demos(name)
             stats[task] = {"usable": have, "recorded_now": recorded}
@@ -141,7 +155,7 @@ def queue_evaluation(session: Session, run: Run, episodes: int) -> Run:
     policy = session.scalar(select(Policy).where(Policy.run_id == run.id).order_by(Policy.id.desc()).limit(1))
     if policy is None:
         raise ValueError(f"run {run.id} exported no policy")
-    ev = create_run(session, kind="evaluate", algorithm=run.algorithm, task=run.task, seed=run.seed + 1_000_000,
+    ev = create_run(session, kind="evaluate", algorithm=run.algorithm, task=run.task, seed=run.seed + EVAL_SEED_OFFSET,
                     config={"policy_id": policy.id, "n_episodes": episodes, "steps": episodes},
                     name=eval_run_name(run.id, episodes), created_by="bench")
     send_run(ev)

@@ -7,6 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+EVAL_SEED_OFFSET = 1_000_000
+"""A run with seed s evaluates on reset seeds s + EVAL_SEED_OFFSET, +1, ...: demonstrations must be recorded
+below this offset, or the evaluation replays the demonstrated placements."""
+
 
 @dataclass
 class EvalSummary:

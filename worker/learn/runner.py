@@ -20,7 +20,7 @@ from safetensors.torch import load as load_tensors
 from worker.learn import checkpoint
 from worker.learn.config import config_object, resolve_config
 from worker.learn.demos import Demonstrations
-from worker.learn.evaluation import convergence, evaluate
+from worker.learn.evaluation import EVAL_SEED_OFFSET, convergence, evaluate
 from worker.learn.loops import BCTrainer, Normaliser, OffPolicyTrainer, OnPolicyTrainer, demo_buffer
 from worker.learn.policy import LoadedPolicy, export_policy
 
@@ -241,7 +241,7 @@ class _Session:
             policy.act,
             self.env_factory,
             self.cfg.eval_episodes,
-            seed=self.seed + 1_000_000,
+            seed=self.seed + EVAL_SEED_OFFSET,
             should_stop=self.stop,
         )
         self.t_flush += time.monotonic() - t  # keep evaluation time out of the training throughput
