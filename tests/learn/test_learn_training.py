@@ -120,5 +120,6 @@ def test_awac_with_bc_updates_clones_before_its_offline_phase(tmp_path):
         assert "diag/awac_weight_mean" in first
         return first["diag/demo_mse"]
 
-    cloned = first_demo_mse(bc_updates=300, init_log_std=-3.0, actor_lr=3e-5)
-    assert cloned < 0.5 * first_demo_mse()
+    likelihood_from_scratch = first_demo_mse(bc_updates=0, actor_loss="likelihood", actor_lr=None)  # the paper's
+    cloned = first_demo_mse(bc_updates=300)  # the fast preset: BC first, then the weighted mean-action regression
+    assert cloned < 0.5 * likelihood_from_scratch
