@@ -50,11 +50,13 @@ def _sqlite_pragmas(dbapi_connection, _record) -> None:  # noqa: ANN001 (DB-API 
 
 def check_database(engine: Engine, schema: bool = True) -> None:
     """Raise ConfigError with a clear hint when the database cannot be reached or (``schema``) is not migrated."""
+    from backend.db.migrate import head_revision, revision_of
+
     where = engine.url.render_as_string(hide_password=True)
     try:
         with engine.connect() as conn:
             conn.execute(text("SELECT 1"))
-            revision = _revision(conn) if schema else None
+            revision = revision_of(conn) if schema else None
     except OperationalError as exc:
         reason = str(exc.orig).strip().splitlines()[0] if exc.orig else str(exc)
         raise ConfigError(
@@ -62,20 +64,12 @@ def check_database(engine: Engine, schema: bool = True) -> None:
             "Start the database server or point DEXLAB_DATABASE_URL at a reachable one.",
         ) from exc
     if schema:
-        from backend.db.migrate import head_revision
-
         head = head_revision()
         if revision != head:
             raise ConfigError(
                 "database_url", f"{where} is at schema revision {revision or 'none'}, this code needs {head}",
                 "Run `dexlab db upgrade` (`dexlab up` and `dexlab bench reproduce` do it themselves).",
             )
-
-
-def _revision(conn) -> str | None:  # noqa: ANN001 (a SQLAlchemy Connection)
-    from alembic.runtime.migration import MigrationContext
-
-    return MigrationContext.configure(conn).get_current_revision()
 
 
 @lru_cache

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from alembic import command
 from alembic.config import Config
+
+if TYPE_CHECKING:
+    from sqlalchemy import Connection
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -38,16 +42,21 @@ def head_revision() -> str | None:
 
 def current_revision(database_url: str | None = None) -> str | None:
     """The revision the database is at, or None when it has never been migrated."""
-    from alembic.runtime.migration import MigrationContext
-
     from backend.db.engine import build_engine
 
     cfg = alembic_config(database_url)
     engine = build_engine(cfg.attributes.get("database_url") or _settings_url())
     with engine.connect() as conn:
-        rev = MigrationContext.configure(conn).get_current_revision()
+        rev = revision_of(conn)
     engine.dispose()
     return rev
+
+
+def revision_of(conn: Connection) -> str | None:
+    """The revision the database behind an open connection is at (None: never migrated)."""
+    from alembic.runtime.migration import MigrationContext
+
+    return MigrationContext.configure(conn).get_current_revision()
 
 
 def _settings_url() -> str:

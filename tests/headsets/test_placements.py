@@ -2,20 +2,7 @@
 
 import numpy as np
 
-import worker.sim
-from gateway.placements import spread_seeds
-
-
-def _placements(task: str, seeds: list[int]) -> np.ndarray:
-    env = worker.sim.make_env(task)
-    try:
-        out = []
-        for seed in seeds:
-            env.reset(seed=seed)
-            out.append(env.unwrapped.object_pose()[0][:2])
-        return np.asarray(out)
-    finally:
-        env.close()
+from gateway.placements import object_placements, spread_seeds
 
 
 def _closest_pair(points: np.ndarray) -> float:
@@ -27,6 +14,6 @@ def test_spread_seeds_are_distinct_deterministic_and_farther_apart_than_consecut
     seeds = spread_seeds("bottle", 3000, 15, candidates_per_episode=10)
     assert len(set(seeds)) == 15 and seeds == sorted(seeds) and seeds == spread_seeds("bottle", 3000, 15, 10)
     assert all(3000 <= s < 3150 for s in seeds)
-    spread = _placements("bottle", seeds)
-    consecutive = _placements("bottle", list(range(3000, 3015)))
+    spread = object_placements("bottle", seeds)
+    consecutive = object_placements("bottle", list(range(3000, 3015)))
     assert _closest_pair(spread) > 1.5 * _closest_pair(consecutive)
