@@ -13,6 +13,7 @@ from worker.bench.results import (
     FinalEvaluation,
     Machine,
     RunSummary,
+    task_revision,
 )
 
 
@@ -27,7 +28,7 @@ def make_summary(algorithm: str = "cl-sac", seed: int = 42, success: float = 0.9
     points = [EvalPoint(step=100 * (i + 1), wall_s=10.0 * (i + 1), success_rate=s, mean_reward=1000 * s)
               for i, s in enumerate(curve)]
     return RunSummary(
-        task=task, algorithm=algorithm, variant=variant, variant_overrides=variant_overrides or {}, seed=seed,
+        task=task, task_revision=task_revision(task), algorithm=algorithm, variant=variant, variant_overrides=variant_overrides or {}, seed=seed,
         n_demos=n_demos, role=role, preset="fast", budget_steps=budget, config=config, final_episodes=episodes,  # type: ignore[arg-type]
         final=FinalEvaluation(n_episodes=episodes, successes=successes, success_rate=successes / episodes,
                               success_ci_low=0.0, success_ci_high=1.0, mean_reward=1000 * success, std_reward=5.0,

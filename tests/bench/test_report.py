@@ -170,3 +170,13 @@ def test_every_run_table_lists_each_seed_with_its_curve_and_final_interval() -> 
     rows = [line for line in table.splitlines()[2:] if "| Ours (CL-SAC) |" in line]
     assert len(rows) == 3 and rows[0].startswith("| bottle | Ours (CL-SAC) | 42 |")
     assert all("% (" in row and "–)" not in row for row in rows)  # a Wilson interval per run
+
+
+def test_runs_from_an_older_task_revision_are_marked_where_they_count() -> None:
+    runs = _runs()
+    assert "†" not in render(runs, root=Path("r"), figure="c.png")
+    old = runs[0].model_copy(update={"task_revision": 1})  # cl-sac seed 42
+    page = render([old, *runs[1:]], root=Path("r"), figure="c.png")
+    assert "| metric | BC | SAC | Ours (CL-SAC)† |" in page
+    assert "1 files are from an older revision of their task** (bottle: revision [1] of 2" in page
+    assert "| bottle | Ours (CL-SAC)† | 42 |" in page and "| bottle | Ours (CL-SAC) | 97 |" in page

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from tests.bench.factories import make_summary
-from worker.bench.results import load_results, matches, read_result, write_result
+from worker.bench.results import is_stale, load_results, matches, read_result, task_revision, write_result
 
 
 def test_file_names_separate_comparison_variants_and_the_bc_ablation(tmp_path: Path) -> None:
@@ -81,3 +81,16 @@ def test_a_config_field_added_since_the_file_was_written_matches_only_at_its_def
     assert not matches(older, {**config, "policy_delay": 2}, 50)
     assert not matches(older, {**config, "not_a_field": 1}, 50)
     assert not matches(summary, {k: v for k, v in config.items() if k != "policy_delay"}, 50)  # a field removed
+
+
+def test_a_file_from_an_older_task_revision_is_stale_and_never_matches(tmp_path: Path) -> None:
+    summary = make_summary()
+    config = json.loads(json.dumps(summary.config))
+    assert summary.task_revision == task_revision("bottle") and matches(summary, config, 50)
+    path = write_result(summary, tmp_path)
+    older = json.loads(path.read_text())
+    del older["task_revision"]  # files written before the field existed: revision 1
+    path.write_text(json.dumps(older))
+    stale = read_result(path)
+    assert stale.task_revision == 1 < task_revision("bottle")
+    assert is_stale(stale) and not matches(stale, config, 50)

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from worker.sim.env import EPISODE_STEPS
+from worker.sim.tasks.base import RESET_CLEARANCE
 
 
 def _rollout(env, seed: int, steps: int = 30) -> np.ndarray:
@@ -33,6 +34,22 @@ def test_resets_randomise_the_object_inside_the_region(make):
         assert region.x[0] <= pos[0] <= region.x[1] and region.y[0] <= pos[1] <= region.y[1]
         poses.append(np.concatenate([pos, quat]))
     assert np.unique(np.round(poses, 4), axis=0).shape[0] == 5
+
+
+@pytest.mark.parametrize("task_name", ["bottle", "drill"])
+def test_resets_redraw_placements_under_the_home_hand_and_keep_clear_first_draws(make, task_name):
+    env = make(task_name)
+    u = env.unwrapped
+    redrawn = kept = 0
+    for seed in range(1_000_042, 1_000_092):  # seed 42's final-evaluation placements: 8 of them touched
+        env.reset(seed=seed)
+        assert u.task.gap_to(u.robot.body, RESET_CLEARANCE) >= RESET_CLEARANCE
+        first_draw, _ = u.task.sample_pose(np.random.Generator(np.random.PCG64(seed)))
+        if np.allclose(u.object_pose()[0][:2], first_draw[:2], atol=1e-3):
+            kept += 1
+        else:
+            redrawn += 1
+    assert 3 <= redrawn <= 15 and kept == 50 - redrawn
 
 
 def test_info_carries_every_term_and_event(make):

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from worker.bench.paper import ALGORITHM_LABELS, TABLE_III, TABLE_IV
-from worker.bench.results import RunSummary
+from worker.bench.results import RunSummary, is_stale, task_revision
 from worker.bench.stats import bootstrap_ci, iqm, stratified_bootstrap_ci
 from worker.learn.evaluation import wilson_interval
 
@@ -28,6 +28,15 @@ def label(run: RunSummary) -> str:
 def display(name: str) -> str:
     """The paper's name of an algorithm label (variants keep their label)."""
     return ALGORITHM_LABELS.get(name, name)
+
+
+STALE_MARK = "†"
+"""Marks a cell or row with a run made on an older revision of its task (redone by `dexlab bench reproduce`)."""
+
+
+def stale_mark(runs: Iterable[RunSummary]) -> str:
+    """STALE_MARK when any of `runs` is from an older task revision, else ""."""
+    return STALE_MARK if any(is_stale(r) for r in runs) else ""
 
 
 def _ordered(names: Iterable[str], order: tuple[str, ...]) -> list[str]:
@@ -139,7 +148,8 @@ def table_iv(runs: list[RunSummary], task: str) -> str:
         rows["Time until convergence (min)"].append(f"{minutes}<br>paper {p[5]:g}" if p else minutes)
         rows["Training wall time per run (median, min)"].append(f"{np.median([r.wall_s for r in group]) / 60:.1f}")
         rows["Seeds"].append(", ".join(str(r.seed) for r in group))
-    header = ["| metric | " + " | ".join(display(n) for n in groups) + " |", "|---|" + "---|" * len(groups)]
+    header = ["| metric | " + " | ".join(display(n) + stale_mark(g) for n, g in groups.items()) + " |",
+              "|---|" + "---|" * len(groups)]
     return "\n".join(header + [f"| {key} | " + " | ".join(cells) + " |" for key, cells in rows.items()])
 
 
@@ -161,7 +171,7 @@ def table_iii(runs: list[RunSummary], task: str) -> str | None:
         reward.append(f"{cell_r}<br>paper {p[0]:.1f} ± {p[1]:.1f}" if p else cell_r)
         success.append(f"{cell_s}<br>paper {p[2]:.1f}% ± {p[3]:.1f}%" if p else cell_s)
         seeds.append(str(len(group)))
-    return "\n".join(["| metric | " + " | ".join(f"{n} traj." for n in counts) + " |",
+    return "\n".join(["| metric | " + " | ".join(f"{n} traj.{stale_mark(by_demos[n])}" for n in counts) + " |",
                       "|---|" + "---|" * len(counts),
                       "| Mean reward ± std | " + " | ".join(reward) + " |",
                       "| Success rate ± std | " + " | ".join(success) + " |",
@@ -178,7 +188,8 @@ def iqm_table(runs: list[RunSummary], tasks: list[str]) -> str:
         pooled = [v for s in strata for v in s]
         low, high = stratified_bootstrap_ci(strata)
         total = f"{100 * iqm(np.array(pooled)):.1f}% [{100 * low:.1f}, {100 * high:.1f}]"
-        rows.append(f"| {display(name)} | {len(pooled)} | " + " | ".join(_iqm_cell(s) for s in strata)
+        marked = display(name) + stale_mark(r for t in tasks for r in per_task[t].get(name, []))
+        rows.append(f"| {marked} | {len(pooled)} | " + " | ".join(_iqm_cell(s) for s in strata)
                     + f" | {total} |")
     return "\n".join(rows)
 
@@ -195,7 +206,7 @@ def ablation_table(runs: list[RunSummary], task: str) -> str | None:
         group = groups[name]
         change = f"`{json.dumps(group[0].variant_overrides, sort_keys=True)}`" if group[0].variant else "–"
         rates = [r.final.success_rate for r in group]
-        rows.append(f"| {display(name)} | {change} | {len(group)} | {_mean_std(rates, pct=True)} | {_iqm_cell(rates)} "
+        rows.append(f"| {display(name)}{stale_mark(group)} | {change} | {len(group)} | {_mean_std(rates, pct=True)} | {_iqm_cell(rates)} "
                     f"| {_pooled(group)} | {_curve_extreme(group, max)} | {_curve_extreme(group, min)} |")
     return "\n".join(rows)
 
@@ -210,7 +221,7 @@ def runs_table(runs: list[RunSummary]) -> str:
                 curve = " / ".join(f"{100 * p.success_rate:.0f}" for p in r.evaluations) or "–"
                 low, high = wilson_interval(r.final.successes, r.final.n_episodes)
                 drop = drop_below_start(r)
-                rows.append(f"| {task} | {display(name)} | {r.seed} | {curve} | {100 * r.final.success_rate:.0f}% "
+                rows.append(f"| {task} | {display(name)}{stale_mark([r])} | {r.seed} | {curve} | {100 * r.final.success_rate:.0f}% "
                             f"({100 * low:.0f}–{100 * high:.0f}) | {100 * r.final.collision_rate:.0f}% | "
                             f"{'–' if drop is None else f'{100 * drop:.0f}'} | {r.wall_s / 60:.1f} |")
     return "\n".join(rows)
@@ -243,6 +254,8 @@ def setup_section(runs: list[RunSummary], root: Path) -> str:
     finished = sorted(r.finished_at for r in runs if r.finished_at)
     wall = [r.wall_s for r in runs]
     mixed = mixed_configs(runs)
+    stale = [r for r in runs if is_stale(r)]
+    stale_tasks = sorted({r.task for r in stale})
     lines = [
         f"- Source: {len(runs)} result files under `{root}/` ({per_task}); this page is rebuilt from them alone "
         "by `dexlab bench report`, and `dexlab bench reproduce` adds the runs that are missing.",
@@ -256,6 +269,11 @@ def setup_section(runs: list[RunSummary], root: Path) -> str:
         "- Demonstrations: datasets " + ", ".join(sorted({f"`{r.dataset}`" for r in runs if r.dataset}))
         + " (recorded through the gateway by the simulated headset where they held too few); complete, "
         "success-labelled episodes only.",
+        *([f"- {STALE_MARK} **{len(stale)} files are from an older revision of their task** ("
+           + ", ".join(f"{t}: revision {sorted({r.task_revision for r in stale if r.task == t})} of "
+                       f"{task_revision(t)}" for t in stale_tasks)
+           + "; docs/sim.md says what changed): cells and rows with their runs carry the mark, and "
+           "`dexlab bench reproduce` redoes them."] if stale else []),
         ("- **Seeds ran with different configs**: " + "; ".join(mixed) + "." if mixed else
          "- Within each task and algorithm, every seed ran with the same config."),
         "- Code: " + ", ".join(f"`{c}`" + (" with uncommitted changes" if d else "") for c, d in commits)

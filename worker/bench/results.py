@@ -93,6 +93,9 @@ class RunSummary(_Model):
 
     schema_version: Literal[1] = SCHEMA_VERSION
     task: str
+    task_revision: int = 1
+    """The task's `revision` when the run was made (files from before the field existed were revision 1);
+    `dexlab bench reproduce` redoes a file whose revision is older than the task's."""
     algorithm: str
     variant: str | None = None
     """Label of a named variant (e.g. "nocl"); its overrides are in `variant_overrides`."""
@@ -160,12 +163,27 @@ def canonical(value: Any) -> Any:  # noqa: ANN401 - any JSON-able value
     return json.loads(json.dumps(value, sort_keys=True))
 
 
+def task_revision(task: str) -> int:
+    """The current revision of `task`'s episodes (see `Task.revision`)."""
+    from worker.sim.tasks import TASK_CLASSES
+
+    return TASK_CLASSES[task].revision
+
+
+def is_stale(summary: RunSummary) -> bool:
+    """True when the file was made on an older revision of its task than the code's."""
+    return summary.task_revision < task_revision(summary.task)
+
+
 def matches(summary: RunSummary, config: dict[str, Any], final_episodes: int) -> bool:
     """True when `summary` is what a run of `config` with a `final_episodes` evaluation would produce.
 
     The config is the full resolved one (preset values, budget, overrides, demo count), so a file is
-    redone when any of them, or a preset default in the code, changed since it was written.
+    redone when any of them, or a preset default in the code, changed since it was written; and when
+    the task's episodes changed since (`task_revision`).
     """
+    if is_stale(summary):
+        return False
     stored, wanted = canonical(summary.config), canonical(config)
     added = {k: v for k, v in wanted.items() if k not in stored}
     if added != _at_defaults(wanted.get("algorithm"), added):

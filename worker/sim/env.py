@@ -16,6 +16,7 @@ from worker.sim.perception import NoisyDetector, ObjectDetector
 from worker.sim.reward import RewardConfig, cos_psi, reward_terms
 from worker.sim.robot import Robot
 from worker.sim.tasks import TASK_CLASSES
+from worker.sim.tasks.base import RESET_CLEARANCE
 
 PHYSICS_HZ = 240
 """Physics rate (PyBullet default time step 1/240 s)."""
@@ -31,6 +32,8 @@ LIFT_HEIGHT = 0.06
 """m the object must rise above its resting height for success."""
 HOME_ARM_Q = np.array([-0.717, 0.452, 2.42, -0.735, -1.369, -1.391])
 """Arm joint angles at every reset: palm at (0.30, -0.10, 0.20) m, fingers forward, palm facing left."""
+PLACEMENT_DRAWS = 100
+"""Draws a reset may take to find a placement clear of the robot (about 1 in 10 is redrawn)."""
 STATE_DIM, ACTION_DIM = 20, 8
 
 _POS_BOUND, _Q_BOUND = 2.0, np.pi
@@ -108,8 +111,7 @@ class DexGraspEnv(gym.Env):
         c = self.client
         c.restoreState(self._initial_state)
         self.robot.reset_joints(HOME_ARM_Q)
-        pos, quat = self.task.sample_pose(self.np_random)
-        self.task.place(pos, quat)
+        pos = self._place_clear_of_robot()
         self._rest_z = pos[2]
         self._t, self._touched = 0, False
         self.target_state = self._target_state()
@@ -117,6 +119,21 @@ class DexGraspEnv(gym.Env):
         self._prev_dist = float(np.sum((state - self.target_state) ** 2))
         seen = self.detector.reset(obj, self.np_random)
         return self._observation(state, seen), {}
+
+    def _place_clear_of_robot(self) -> np.ndarray:
+        """Draw object poses until one leaves RESET_CLEARANCE to the robot at home; returns its position.
+
+        A draw under the fingers of the home pose would start the episode with the object already pushed
+        (bottle and drill: about 1 draw in 10; the scripted expert failed more than half of those and none of
+        the others).
+        The first clear draw is kept, so seeds whose first draw was clear give the same episode as before.
+        """
+        for _ in range(PLACEMENT_DRAWS):
+            pos, quat = self.task.sample_pose(self.np_random)
+            self.task.place(pos, quat)
+            if self.task.gap_to(self.robot.body, RESET_CLEARANCE) >= RESET_CLEARANCE:
+                return pos
+        raise RuntimeError(f"No placement of task '{self.task.name}' clear of the robot in {PLACEMENT_DRAWS} draws.")
 
     def step(self, action: np.ndarray):
         a = _validate_action(action)

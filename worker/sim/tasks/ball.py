@@ -26,6 +26,7 @@ class BallTask(Task):
     grasp_shift = 0.015  # cradle the ball toward the fingers, away from the wrist
     region = Region(x=(0.40, 0.52), y=(-0.12, 0.12), yaw=(-np.pi, np.pi))
     physics_options = {"numSolverIterations": 50}  # the FEM grasp slips with fewer (53% vs 100% expert)
+    revision = 1  # the ball (9 cm tall) passes under the hand at home: no reset of revision 1 touched it
 
     def __init__(self, client: BulletClient, mode: str = DEFAULT_MODE) -> None:
         if mode not in MODES:
@@ -90,6 +91,16 @@ class BallTask(Task):
 
     def rest_height(self) -> float:
         return RADIUS
+
+    def gap_to(self, body: int, within: float) -> float:
+        """Closest points skip soft bodies, so the soft ball is measured as a rigid sphere of its radius."""
+        if self.mode == "compliant":
+            return super().gap_to(body, within)
+        if getattr(self, "_proxy", None) is None:
+            self._proxy = self.client.createCollisionShape(self.client.GEOM_SPHERE, radius=RADIUS)
+        points = self.client.getClosestPoints(bodyA=body, bodyB=-1, distance=within, collisionShapeB=self._proxy,
+                                              collisionShapePositionB=list(self.pose()[0]))
+        return min((p[8] for p in points), default=within)
 
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
         if self.mode == "compliant":

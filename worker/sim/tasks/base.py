@@ -11,6 +11,8 @@ from pybullet_utils.bullet_client import BulletClient
 from worker.sim.rotations import matrix_to_quat
 
 GRASP_GAP = 0.006  # m between the palm surface and the object at the grasp pose
+RESET_CLEARANCE = 0.005
+"""m: a reset placement must leave at least this gap between the object and every robot link at home."""
 
 
 @dataclass(frozen=True)
@@ -31,6 +33,9 @@ class Task(ABC):
     grasp_shift: float = 0.0  # m the palm sits behind the object centre along the finger direction
     region: Region = Region()
     physics_options: dict[str, object] = {}
+    revision: int = 2
+    """Bumped when a change alters the episodes of existing reset seeds, so result files made on an older
+    revision are redone (2: placements touching the robot at home are redrawn, docs/sim.md)."""
 
     def __init__(self, client: BulletClient, **options: object) -> None:
         if options:
@@ -66,6 +71,11 @@ class Task(ABC):
         c.performCollisionDetection()
         c.resetBasePositionAndOrientation(self.body, list(pos), list(quat))
         c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
+
+    def gap_to(self, body: int, within: float) -> float:
+        """Smallest distance (m) from the object to any link of `body`; `within` when nothing is that close."""
+        points = self.client.getClosestPoints(body, self.body, within)
+        return min((p[8] for p in points), default=within)
 
     def pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Object frame in the base frame: (pos, quat_xyzw)."""
