@@ -45,6 +45,9 @@ def reproduce(
                                        help="Named variant LABEL=ALGO[:JSON], e.g. nocl=cl-sac:'{\"cl_weight\": 0}' "
                                             "(repeatable); its files are <algo>-<label>-<seed>.json."),
     final_episodes: int = typer.Option(50, "--final-episodes", min=1, help="Episodes of each final evaluation."),
+    spread: bool = typer.Option(True, "--spread/--no-spread",
+                                help="Record demos at placements stratified over the region (dataset "
+                                     "repro-spread-<task>), or at consecutive reset seeds (repro-<task>)."),
     workers: int = typer.Option(2, "--workers", help="Worker processes to start (0: use running ones)."),
     parallel: int = typer.Option(0, "--parallel", help="Jobs in the queue at once (0: one per worker, at least 1)."),
     force: bool = typer.Option(False, "--force", help="Redo runs whose result file exists and matches."),
@@ -64,7 +67,7 @@ def reproduce(
             tasks=_names(tasks), algorithms=_names(algorithms), seeds=_ints(seeds), demos=demos,
             ablation=_ints(ablation), budget_steps=budget_steps, budget_scale=pl.parse_scale(budget_scale),
             bc_updates=bc_updates, preset=preset, overrides=json.loads(overrides),
-            variants=[pl.parse_variant(v) for v in variants], final_episodes=final_episodes)
+            variants=[pl.parse_variant(v) for v in variants], final_episodes=final_episodes, spread=spread)
         jobs = pl.plan_jobs(opts)
         todo, done = pl.pending(jobs, results, final_episodes, force)
     except ValueError as exc:
@@ -84,7 +87,7 @@ def reproduce(
         upgrade()  # a fresh machine's database has no tables yet; a migrated one is left as it is
     outcomes = _run(todo, opts, results, workers, parallel or max(1, workers), force,
                     _command(tasks, algorithms, seeds, demos, ablation, budget_steps, budget_scale, bc_updates, preset,
-                             overrides, variants, final_episodes)) if todo else []
+                             overrides, variants, final_episodes, spread)) if todo else []
     failed = [o for o in outcomes if o.path is None]
     if write_page:
         _write_page(results, None, out)
@@ -138,7 +141,7 @@ def _interrupt(signum: int, frame: object) -> None:
 
 def _command(tasks: str, algorithms: str, seeds: str, demos: int, ablation: str, budget_steps: int,
              budget_scale: str, bc_updates: int, preset: str, overrides: str, variants: list[str],
-             final_episodes: int) -> str:
+             final_episodes: int, spread: bool = True) -> str:
     """The reproduce command line that determines a result file's content (not workers or paths)."""
     args = ["--tasks", tasks, "--algorithms", algorithms, "--seeds", seeds, "--demos", str(demos), "--ablation",
             ablation, "--budget-steps", str(budget_steps), "--budget-scale", budget_scale, "--bc-updates",
@@ -147,6 +150,8 @@ def _command(tasks: str, algorithms: str, seeds: str, demos: int, ablation: str,
         args += ["--set", overrides]
     for variant in variants:
         args += ["--variant", variant]
+    if not spread:
+        args.append("--no-spread")
     return "dexlab bench reproduce " + shlex.join(args)
 
 

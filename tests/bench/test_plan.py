@@ -88,3 +88,17 @@ def test_dry_run_lists_what_runs_and_what_is_skipped(tmp_path: Path) -> None:
     assert f"run  {tmp_path}/bottle/sac-2.json  (300 steps)" in result.output
     bad = CliRunner().invoke(app, [*args, "--variant", "oops"])
     assert bad.exit_code == 2 and "variant 'oops'" in bad.output
+
+
+def test_demos_recorded_another_way_make_their_files_and_runs_distinct(tmp_path: Path) -> None:
+    spread, consecutive = plan_jobs(_opts(algorithms=["cl-sac"], seeds=[42])), plan_jobs(
+        _opts(algorithms=["cl-sac"], seeds=[42], spread=False))
+    assert (spread[0].dataset, consecutive[0].dataset) == ("repro-spread-bottle", "repro-bottle")
+    assert spread[0].run_name == "repro-spread-bottle-cl-sac-s42-d15"
+    assert consecutive[0].run_name == "repro-bottle-cl-sac-s42-d15"  # the name older databases hold
+    _written(consecutive[0], tmp_path)
+    summary_path = consecutive[0].key.path(tmp_path)
+    text = summary_path.read_text().replace('"repro-spread-bottle"', '"repro-bottle"')
+    summary_path.write_text(text)
+    assert pending(consecutive, tmp_path, 50)[1] == consecutive
+    assert pending(spread, tmp_path, 50)[1] == []  # same file, other demos: redone

@@ -180,3 +180,11 @@ def test_runs_from_an_older_task_revision_are_marked_where_they_count() -> None:
     assert "| metric | BC | SAC | Ours (CL-SAC)† |" in page
     assert "1 files are from an older revision of their task** (bottle: revision [1] of 2" in page
     assert "| bottle | Ours (CL-SAC)† | 42 |" in page and "| bottle | Ours (CL-SAC) | 97 |" in page
+
+
+def test_runs_from_demos_recorded_another_way_are_marked_and_counted() -> None:
+    runs = _runs()
+    other = runs[3].model_copy(update={"dataset": "repro-bottle"})  # bc seed 42, consecutive-seed demos
+    page = render([*runs[:3], other, *runs[4:]], root=Path("r"), figure="c.png")
+    assert "| metric | BC† | SAC | Ours (CL-SAC) |" in page
+    assert "1 files learned from demonstrations recorded another way** (datasets `repro-bottle`" in page

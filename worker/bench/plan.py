@@ -41,6 +41,9 @@ class ReproduceOptions:
     final_episodes: int = 50
     """Episodes of the final evaluation (its own job on the policy the run exported)."""
     dataset_prefix: str = "repro"
+    spread: bool = True
+    """Record the demonstrations at placements stratified over the task's region (`sim-headset --spread`),
+    into `<prefix>-spread-<task>`; False records consecutive reset seeds into `<prefix>-<task>`."""
     headset_rate: float = 60.0
     """Frame rate of the simulated headset that records the demonstrations."""
 
@@ -60,7 +63,7 @@ class Job:
     def run_name(self) -> str:
         """The training run's name in the database (adopted by a later reproduce of the same job)."""
         k = self.key
-        return f"repro-{k.task}-{k.label}-s{k.seed}-d{k.n_demos or 0}"
+        return f"{self.dataset or f'repro-{k.task}'}-{k.label}-s{k.seed}-d{k.n_demos or 0}"
 
 
 def parse_variant(text: str) -> Variant:
@@ -91,7 +94,7 @@ def parse_scale(text: str) -> dict[str, float]:
 
 def dataset_name(opts: ReproduceOptions, task: str) -> str:
     """The gateway-recorded dataset of one task."""
-    return f"{opts.dataset_prefix}-{task}"
+    return f"{opts.dataset_prefix}-{'spread-' if opts.spread else ''}{task}"
 
 
 def plan_jobs(opts: ReproduceOptions) -> list[Job]:
@@ -126,12 +129,12 @@ def _job(opts: ReproduceOptions, task: str, algo: str, variant: Variant | None, 
 
 
 def existing(job: Job, root: Path, final_episodes: int) -> RunSummary | None:
-    """The job's result file when it exists and matches its config and final-evaluation size."""
+    """The job's result file when it exists and matches its config, dataset and final-evaluation size."""
     path = job.key.path(root)
     if not path.exists():
         return None
     summary = read_result(path)
-    return summary if matches(summary, job.config, final_episodes) else None
+    return summary if summary.dataset == job.dataset and matches(summary, job.config, final_episodes) else None
 
 
 def pending(jobs: list[Job], root: Path, final_episodes: int, force: bool = False) -> tuple[list[Job], list[Job]]:

@@ -31,12 +31,24 @@ def display(name: str) -> str:
 
 
 STALE_MARK = "†"
-"""Marks a cell or row with a run made on an older revision of its task (redone by `dexlab bench reproduce`)."""
+"""Marks a cell or row with an outdated run (redone by the next `dexlab bench reproduce`)."""
+
+
+def other_demos(run: RunSummary) -> bool:
+    """True when the run learned from a dataset recorded otherwise than `dexlab bench reproduce` records now."""
+    from worker.bench.plan import ReproduceOptions, dataset_name
+
+    return run.dataset is not None and run.dataset != dataset_name(ReproduceOptions(), run.task)
+
+
+def outdated(run: RunSummary) -> bool:
+    """Made on an older revision of its task, or from demonstrations recorded another way."""
+    return is_stale(run) or other_demos(run)
 
 
 def stale_mark(runs: Iterable[RunSummary]) -> str:
-    """STALE_MARK when any of `runs` is from an older task revision, else ""."""
-    return STALE_MARK if any(is_stale(r) for r in runs) else ""
+    """STALE_MARK when any of `runs` is outdated, else ""."""
+    return STALE_MARK if any(outdated(r) for r in runs) else ""
 
 
 def _ordered(names: Iterable[str], order: tuple[str, ...]) -> list[str]:
@@ -206,7 +218,8 @@ def ablation_table(runs: list[RunSummary], task: str) -> str | None:
         group = groups[name]
         change = f"`{json.dumps(group[0].variant_overrides, sort_keys=True)}`" if group[0].variant else "–"
         rates = [r.final.success_rate for r in group]
-        rows.append(f"| {display(name)}{stale_mark(group)} | {change} | {len(group)} | {_mean_std(rates, pct=True)} | {_iqm_cell(rates)} "
+        rows.append(f"| {display(name)}{stale_mark(group)} | {change} | {len(group)} "
+                    f"| {_mean_std(rates, pct=True)} | {_iqm_cell(rates)} "
                     f"| {_pooled(group)} | {_curve_extreme(group, max)} | {_curve_extreme(group, min)} |")
     return "\n".join(rows)
 
@@ -221,7 +234,8 @@ def runs_table(runs: list[RunSummary]) -> str:
                 curve = " / ".join(f"{100 * p.success_rate:.0f}" for p in r.evaluations) or "–"
                 low, high = wilson_interval(r.final.successes, r.final.n_episodes)
                 drop = drop_below_start(r)
-                rows.append(f"| {task} | {display(name)}{stale_mark([r])} | {r.seed} | {curve} | {100 * r.final.success_rate:.0f}% "
+                rows.append(f"| {task} | {display(name)}{stale_mark([r])} | {r.seed} | {curve} "
+                            f"| {100 * r.final.success_rate:.0f}% "
                             f"({100 * low:.0f}–{100 * high:.0f}) | {100 * r.final.collision_rate:.0f}% | "
                             f"{'–' if drop is None else f'{100 * drop:.0f}'} | {r.wall_s / 60:.1f} |")
     return "\n".join(rows)
@@ -256,6 +270,7 @@ def setup_section(runs: list[RunSummary], root: Path) -> str:
     mixed = mixed_configs(runs)
     stale = [r for r in runs if is_stale(r)]
     stale_tasks = sorted({r.task for r in stale})
+    recorded_otherwise = [r for r in runs if other_demos(r)]
     lines = [
         f"- Source: {len(runs)} result files under `{root}/` ({per_task}); this page is rebuilt from them alone "
         "by `dexlab bench report`, and `dexlab bench reproduce` adds the runs that are missing.",
@@ -274,6 +289,10 @@ def setup_section(runs: list[RunSummary], root: Path) -> str:
                        f"{task_revision(t)}" for t in stale_tasks)
            + "; docs/sim.md says what changed): cells and rows with their runs carry the mark, and "
            "`dexlab bench reproduce` redoes them."] if stale else []),
+        *([f"- {STALE_MARK} **{len(recorded_otherwise)} files learned from demonstrations recorded another way** "
+           "(datasets " + ", ".join(sorted({f"`{r.dataset}`" for r in recorded_otherwise})) + "; `dexlab bench "
+           "reproduce` now records stratified placements, `sim-headset --spread`): marked too, and redone."]
+          if recorded_otherwise else []),
         ("- **Seeds ran with different configs**: " + "; ".join(mixed) + "." if mixed else
          "- Within each task and algorithm, every seed ran with the same config."),
         "- Code: " + ", ".join(f"`{c}`" + (" with uncommitted changes" if d else "") for c, d in commits)

@@ -75,11 +75,12 @@ def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,
                         token = create_token(session, scope=Scope.write, name="bench-reproduce")[1]
                     gateway = _spawn(["gateway"], log_dir / "gateway.log")
                     time.sleep(3.0)
-                batch = count - have + 2
+                batch = count - have + (0 if opts.spread else 2)  # a spread batch is one grid: no spares
                 say(f"recording {batch} demos of {task} through the gateway into {name!r}")
                 subprocess.run([*DEXLAB, "sim-headset", "--task", task, "--dataset", name, "--episodes",
                                 str(batch), "--rate", str(opts.headset_rate), "--fast", "--token", str(token),
-                                "--seed", str(demo_seed(recorded))], check=True)
+                                "--seed", str(demo_seed(recorded)), *(["--spread"] if opts.spread else [])],
+                               check=True)
                 recorded += batch
                 have = usable_demos(name)
             stats[task] = {"usable": have, "recorded_now": recorded}

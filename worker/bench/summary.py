@@ -69,7 +69,8 @@ def summarise(session: Session, job: Job, run: Run, eval_run: Run, *, final_epis
     theta = float(conv.get("theta", run.config.get("convergence_threshold", 0.8)))
     summary = (final.details or {}).get("summary", {})
     return RunSummary(
-        task=run.task, task_revision=task_revision(run.task), algorithm=run.algorithm, variant=job.key.variant, variant_overrides=job.variant_overrides,
+        task=run.task, task_revision=task_revision(run.task), algorithm=run.algorithm, variant=job.key.variant,
+        variant_overrides=job.variant_overrides,
         seed=run.seed, n_demos=job.key.n_demos, role=job.key.role, preset=run.preset, budget_steps=job.budget_steps,
         config=run.config, final_episodes=final_episodes,
         final=FinalEvaluation(
