@@ -1,5 +1,7 @@
 """Reproduction demos are recorded on reset seeds that no run's evaluation uses."""
 
+from pathlib import Path
+
 import pytest
 
 from worker.bench.reproduce import demo_seed
@@ -21,3 +23,28 @@ def test_demo_reset_seeds_never_meet_the_evaluation_seeds_of_small_run_seeds():
 def test_recording_refuses_to_reach_the_evaluation_seeds():
     with pytest.raises(ValueError, match="evaluation seeds"):
         demo_seed(EVAL_SEED_OFFSET // 1000)
+
+
+@pytest.mark.parametrize(("spread", "batch", "dataset"), [(True, "15", "repro-spread-bottle"),
+                                                          (False, "17", "repro-bottle")])
+def test_reproduce_records_its_demos_stratified_unless_told_otherwise(monkeypatch: pytest.MonkeyPatch,
+                                                                      spread: bool, batch: str, dataset: str):
+    import contextlib
+
+    import worker.bench.reproduce as rp
+    from worker.bench.plan import ReproduceOptions, plan_jobs
+
+    calls: list[list[str]] = []
+    counts = iter([0, 15])
+    monkeypatch.setattr(rp, "usable_demos", lambda name: next(counts))
+    monkeypatch.setattr(rp, "session_scope", contextlib.nullcontext)
+    monkeypatch.setattr(rp, "create_token", lambda session, **kw: (None, "tok"))
+    monkeypatch.setattr(rp, "_spawn", lambda args, log: object())
+    monkeypatch.setattr(rp, "stop_process", lambda proc: None)
+    monkeypatch.setattr(rp.time, "sleep", lambda s: None)
+    monkeypatch.setattr(rp.subprocess, "run", lambda args, check: calls.append(list(args)))
+    opts = ReproduceOptions(algorithms=["bc"], seeds=[42], ablation=[], spread=spread)
+    rp.record_demos(plan_jobs(opts), opts, Path("logs"), lambda text: None)
+    (args,) = calls
+    assert args[args.index("--dataset") + 1] == dataset and args[args.index("--episodes") + 1] == batch
+    assert ("--spread" in args) is spread and args[args.index("--seed") + 1] == "1"
