@@ -23,6 +23,16 @@ class JobSpecError(ValueError):
         self.field = field
 
 
+def apply_budget(algorithm: str, budget_steps: int, overrides: dict[str, Any]) -> None:
+    """Set the budget field (BC: `bc_updates`, else `total_env_steps`); an override naming another value
+    is refused instead of silently replaced."""
+    field = "bc_updates" if algorithm == "bc" else "total_env_steps"
+    if overrides.get(field, budget_steps) != budget_steps:
+        raise JobSpecError("overrides", f"{field} {overrides[field]} contradicts budget_steps {budget_steps}: "
+                                        "give the budget once")
+    overrides[field] = budget_steps
+
+
 def build_train_config(*, algorithm: str, task: str, preset: str = "fast", budget_steps: int | None = None,
                        overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """The full, validated config of a training job (raises JobSpecError naming the bad field)."""
@@ -39,7 +49,7 @@ def build_train_config(*, algorithm: str, task: str, preset: str = "fast", budge
     if budget_steps is not None:
         if budget_steps <= 0:
             raise JobSpecError("budget_steps", "budget_steps must be > 0")
-        values["bc_updates" if algorithm == "bc" else "total_env_steps"] = budget_steps
+        apply_budget(algorithm, budget_steps, values)
     try:
         return {**resolve_config(algorithm, preset, values), **job}
     except ValueError as exc:

@@ -102,3 +102,11 @@ def test_demos_recorded_another_way_make_their_files_and_runs_distinct(tmp_path:
     summary_path.write_text(text)
     assert pending(consecutive, tmp_path, 50)[1] == consecutive
     assert pending(spread, tmp_path, 50)[1] == []  # same file, other demos: redone
+
+
+def test_a_variant_may_set_its_own_budget() -> None:
+    base, longer = plan_jobs(_opts(algorithms=["cl-sac"], seeds=[42], ablation=[],
+                                   variants=[parse_variant('b2k=cl-sac:{"total_env_steps": 2000}')]))
+    assert (base.budget_steps, base.config["total_env_steps"]) == (1_000, 1_000)
+    assert (longer.budget_steps, longer.config["total_env_steps"]) == (2_000, 2_000)
+    assert longer.variant_overrides == {"total_env_steps": 2000}

@@ -16,7 +16,7 @@ from backend.api.deps import PageDep, PathId, QueryId, SessionDep, WriteToken, r
 from backend.api.errors import ApiError, ErrorField, ErrorResponse
 from backend.db.engine import get_sessionmaker
 from backend.db.models import Dataset, Evaluation, Metric, Run, RunStatus, Scope
-from backend.runs_service import create_run
+from backend.runs_service import JobSpecError, apply_budget, create_run
 from backend.schemas.runs import RunCreate, RunDetail, RunPublic, RunSort, RunsPublic
 
 router = APIRouter(prefix="/runs", tags=["runs"],
@@ -73,7 +73,10 @@ def resolve_spec(session: Session, spec: RunCreate) -> tuple[dict[str, Any], int
         return {**spec.overrides, "algorithm": spec.algorithm, "preset": spec.preset}, dataset_id
     overrides = dict(spec.overrides)
     if spec.budget_steps is not None:
-        overrides["bc_updates" if spec.algorithm == "bc" else "total_env_steps"] = spec.budget_steps
+        try:
+            apply_budget(spec.algorithm, spec.budget_steps, overrides)
+        except JobSpecError as exc:
+            raise _invalid(exc.field, str(exc)) from exc
     try:
         return resolve_config(spec.algorithm, spec.preset, overrides), dataset_id
     except ValueError as exc:

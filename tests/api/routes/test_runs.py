@@ -42,6 +42,7 @@ def test_invalid_specs_are_422_naming_the_field_and_write_nothing(client, auth, 
     cases = [({"algorithm": "dqn"}, "algorithm"), ({"task": "cup"}, "task"), ({"preset": "huge"}, "preset"),
              ({"overrides": {"gamma": 2.0}}, "overrides"), ({"overrides": {"nope": 1}}, "overrides"),
              ({"dataset": "missing"}, "dataset"), ({"seeds": [1, 1]}, "seeds"), ({"budget_steps": 0}, "budget_steps"),
+             ({"overrides": {"total_env_steps": 5000}}, "overrides"),  # contradicts budget_steps 2000
              ({"extra": 1}, "extra")]
     for change, field in cases:
         response = client.post("/api/v1/runs", json={**SPEC, **change}, headers=auth["write"])
