@@ -1,7 +1,7 @@
 """Episode seeds whose object placements cover the workspace evenly, for demonstrations that cover it.
 
 Fifteen demonstrations at random placements can leave part of the workspace empty: the 17 consecutive
-reset seeds from 1,000 put 15 of the bottle's placements in the nearer half of the region, one only in
+reset seeds from 1,000 put 14 of the bottle's placements in the nearer half of the region, one only in
 its farthest third (docs/results.md, D10). An operator is told to vary the placement over the table;
 the simulated headset does the same by stratifying: the task's region is cut into a grid of about
 ``n`` cells (near-square in metres) and each chosen cell gets the first candidate seed whose placement
