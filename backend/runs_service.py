@@ -23,10 +23,15 @@ class JobSpecError(ValueError):
         self.field = field
 
 
+def budget_field(algorithm: str) -> str:
+    """The config field a job's budget sets: BC counts gradient updates, the others environment steps."""
+    return "bc_updates" if algorithm == "bc" else "total_env_steps"
+
+
 def apply_budget(algorithm: str, budget_steps: int, overrides: dict[str, Any]) -> None:
-    """Set the budget field (BC: `bc_updates`, else `total_env_steps`); an override naming another value
-    is refused instead of silently replaced."""
-    field = "bc_updates" if algorithm == "bc" else "total_env_steps"
+    """Set the budget field (`budget_field`); an override naming another value is refused instead of
+    silently replaced."""
+    field = budget_field(algorithm)
     if overrides.get(field, budget_steps) != budget_steps:
         raise JobSpecError("overrides", f"{field} {overrides[field]} contradicts budget_steps {budget_steps}: "
                                         "give the budget once")

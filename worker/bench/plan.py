@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from backend.runs_service import DEMO_ALGORITHMS, build_train_config
+from backend.runs_service import DEMO_ALGORITHMS, budget_field, build_train_config
 from worker.bench.results import ResultKey, RunSummary, matches, read_result
 from worker.learn.config import ALGORITHMS
 
@@ -119,9 +119,8 @@ def _job(opts: ReproduceOptions, task: str, algo: str, variant: Variant | None, 
                  **(variant.overrides if variant else {}), **(opts.overrides.get(label, {}) if variant else {})}
     if uses_demos:
         overrides["max_demos"] = n
-    field = "bc_updates" if algo == "bc" else "total_env_steps"
     scaled = round((opts.bc_updates if algo == "bc" else opts.budget_steps) * opts.budget_scale.get(algo, 1.0))
-    budget = int(overrides.pop(field, scaled))  # a variant or --set may name its own budget
+    budget = int(overrides.pop(budget_field(algo), scaled))  # a variant or --set may name its own budget
     config = build_train_config(algorithm=algo, task=task, preset=opts.preset, budget_steps=budget,
                                 overrides=overrides)
     key = ResultKey(task, algo, variant.label if variant else None, seed, n if uses_demos else None, role)  # type: ignore[arg-type]
