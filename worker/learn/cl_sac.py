@@ -30,6 +30,9 @@ from worker.learn.config import CLSACConfig
 from worker.learn.nets import ProjectionHead, adam
 from worker.learn.sac import SAC
 
+HEAD_SEED_OFFSET = 7_919
+"""The projection head initialises from torch seed (run seed + this), apart from the training stream."""
+
 
 def info_nce(
     anchors: torch.Tensor,
@@ -59,7 +62,12 @@ class CLSAC(SAC):
     def __init__(self, cfg: CLSACConfig, obs_dim: int, act_dim: int, device: torch.device):
         super().__init__(cfg, obs_dim, act_dim, device)
         self.needs_expert_batch = True
-        self.head = ProjectionHead(obs_dim, act_dim, cfg.cl_hidden_sizes, cfg.cl_dim).to(device)
+        # The head draws its initial weights from a stream of its own, so that the BC phase and the
+        # critic warmup of a seed consume exactly the draws they do in BC+SAC: the two start their actor
+        # updates from the same BC policy and the same replay, and the ablation compares the term alone.
+        with torch.random.fork_rng(devices=[device] if device.type == "cuda" else []):
+            torch.manual_seed(torch.initial_seed() + HEAD_SEED_OFFSET)
+            self.head = ProjectionHead(obs_dim, act_dim, cfg.cl_hidden_sizes, cfg.cl_dim).to(device)
         # joint training: one optimiser over actor and head, both driven by the same backward pass
         # (the head at lr, the actor at actor_lr: the head starts from scratch, the actor from BC)
         self.actor_opt = adam(
