@@ -147,6 +147,11 @@ class BCSACConfig(SACConfig):
     """After each actor update, move the frozen prior toward the actor by this Polyak fraction (0 = the BC
     policy stays the prior). A small value turns the anchor into a trust region around the recent policy,
     so a weak BC start does not cap how far fine-tuning can go."""
+    export_ema_tau: float = 0.0
+    """Polyak fraction, per actor update, of a running average of the actor's weights that starts at the BC
+    policy; the average is what is evaluated and exported (0 = the actor itself). One actor's closed-loop
+    success swings by 30-60 points between evaluations 2,000 steps apart (ball seed 97: 95, 40, 50 %), so
+    the last snapshot is a draw from that swing; an average over the last ~1/tau updates is not."""
     expert_batch_size: int = 256
     """Expert pairs per batch of the auxiliary actor terms (InfoNCE, BC regulariser), without replacement."""
     q_norm: Literal["mean_abs", "none"] = "mean_abs"
@@ -352,7 +357,7 @@ _POSITIVE = {
     "awac_lambda",
     "log_interval_s",
 }
-_UNIT_INTERVAL = {"gamma", "tau", "demo_ratio", "gae_lambda", "convergence_threshold", "clip_range"}
+_UNIT_INTERVAL = {"gamma", "tau", "export_ema_tau", "demo_ratio", "gae_lambda", "convergence_threshold", "clip_range"}
 
 
 def _type_ok(value: Any, annotation: Any) -> bool:

@@ -231,7 +231,7 @@ class OffPolicyTrainer:
         return out
 
     def policy_layers(self) -> tuple[list, str]:
-        return self.agent.actor.mean_layers(), "tanh"
+        return getattr(self.agent, "exported_actor", self.agent.actor).mean_layers(), "tanh"
 
     def state_dict(self) -> dict:
         return {

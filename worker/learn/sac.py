@@ -38,6 +38,8 @@ class SAC:
         self.actor_updates = 0
         self.prior_weight = getattr(cfg, "prior_reg_weight", 0.0)
         self.prior = copy.deepcopy(self.actor).requires_grad_(False) if self.prior_weight else None
+        self.export_tau = getattr(cfg, "export_ema_tau", 0.0)
+        self.averaged = copy.deepcopy(self.actor).requires_grad_(False) if self.export_tau else None
 
     def set_actor_lr_fraction(self, fraction: float) -> None:
         """Scale the actor's learning rate to ``fraction`` of actor_lr (the head's, if any, stays)."""
@@ -91,6 +93,8 @@ class SAC:
         self.actor_opt.step()
         if self.prior is not None and getattr(self.cfg, "prior_ema_tau", 0.0):
             polyak(self.prior, self.actor, self.cfg.prior_ema_tau)
+        if self.averaged is not None:
+            polyak(self.averaged, self.actor, self.export_tau)
         metrics["losses/actor_loss"] = loss.detach()
         if self.alpha_opt is not None:
             alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
@@ -106,9 +110,16 @@ class SAC:
         return min(1.0, (self.actor_updates + 1) / ramp) if ramp else 1.0
 
     def freeze_prior(self) -> None:
-        """Keep the actor as it is now (after BC) as the prior of ``prior_reg_weight``."""
-        if self.prior is not None:
-            self.prior.load_state_dict(self.actor.state_dict())
+        """Keep the actor as it is now (after BC) as the prior of ``prior_reg_weight`` and as the start of
+        the exported average (``export_ema_tau``)."""
+        for copy_ in (self.prior, self.averaged):
+            if copy_ is not None:
+                copy_.load_state_dict(self.actor.state_dict())
+
+    @property
+    def exported_actor(self) -> SquashedGaussianActor:
+        """The actor that is evaluated and exported: the weight average when ``export_ema_tau`` > 0."""
+        return self.averaged if self.averaged is not None else self.actor
 
     def _prior_loss(self, obs: torch.Tensor, mean_action: torch.Tensor) -> torch.Tensor | None:
         """MSE of the actor's mean action to the frozen BC policy's on ``obs`` (None without a prior)."""
@@ -203,4 +214,5 @@ class SAC:
     def _stateful(self) -> list[str]:
         names = ["actor", "critic", "critic_target", "actor_opt", "critic_opt"]
         names += ["alpha_opt"] if self.alpha_opt is not None else []
-        return names + (["prior"] if self.prior is not None else [])
+        names += ["prior"] if self.prior is not None else []
+        return names + (["averaged"] if self.averaged is not None else [])
