@@ -8,6 +8,7 @@ from worker.learn.buffers import Batch
 from worker.learn.cl_sac import CLSAC
 from worker.learn.config import config_object, resolve_config
 from worker.learn.runner import run_training
+from worker.learn.sac import SAC
 
 
 def _batch(n=16):
@@ -155,3 +156,26 @@ def test_prior_ema_tau_moves_the_prior_toward_the_actor_only_when_set():
                    zip(agent.actor.parameters(), agent.prior.parameters(), strict=True))
 
     assert prior_gap(0.0) > 0 and prior_gap(1.0) == 0.0
+
+
+class _PreferLowFirstAction(torch.nn.Module):
+    """A critic stub: Q(s, a) = -a[0], for two 'critics' (the agent takes their min)."""
+
+    def forward(self, obs, action, detach_params=False):
+        return (-action[:, 0]).expand(2, -1)
+
+
+def test_the_q_filter_anchors_only_where_the_critic_prefers_the_anchor():
+    cfg = config_object(resolve_config("bc-sac", "fast", {"hidden_sizes": [16], "anchor_q_filter": True}))
+    agent = SAC(cfg, 20, 8, torch.device("cpu"))
+    agent.critic = _PreferLowFirstAction()
+    obs = torch.randn(4, 20)
+    own = torch.zeros(4, 8)
+    reference = torch.zeros(4, 8)
+    reference[:2, 0], reference[2:, 0] = -0.5, 0.5  # the critic prefers the reference on rows 0-1 only
+    mse = agent._anchor_mse(obs, own, reference, "demo")
+    assert mse.item() == pytest.approx(2 * 0.25 / 8 / 4)  # only rows 0-1 count, averaged over all rows
+    assert agent.anchor_kept["demo"].item() == 0.5
+    cfg_off = config_object(resolve_config("bc-sac", "fast", {"hidden_sizes": [16]}))
+    plain = SAC(cfg_off, 20, 8, torch.device("cpu"))
+    assert plain._anchor_mse(obs, own, reference, "demo").item() == pytest.approx(0.25 / 8)

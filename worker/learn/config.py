@@ -152,6 +152,10 @@ class BCSACConfig(SACConfig):
     policy; the average is what is evaluated and exported (0 = the actor itself). One actor's closed-loop
     success swings by 30-60 points between evaluations 2,000 steps apart (ball seed 97: 95, 40, 50 %), so
     the last snapshot is a draw from that swing; an average over the last ~1/tau updates is not."""
+    anchor_q_filter: bool = False
+    """Apply the two anchors (bc_reg_weight, prior_reg_weight) only on the states where the critic values
+    the anchor's action (the demo's, the BC policy's) above the actor's own (the Q-filter of Nair et al.
+    2018). Off, a weak BC start anchors the policy to its own mistakes everywhere."""
     expert_batch_size: int = 256
     """Expert pairs per batch of the auxiliary actor terms (InfoNCE, BC regulariser), without replacement."""
     q_norm: Literal["mean_abs", "none"] = "mean_abs"

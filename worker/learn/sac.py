@@ -38,6 +38,8 @@ class SAC:
         self.actor_updates = 0
         self.prior_weight = getattr(cfg, "prior_reg_weight", 0.0)
         self.prior = copy.deepcopy(self.actor).requires_grad_(False) if self.prior_weight else None
+        self.anchor_kept: dict[str, torch.Tensor] = {}
+        """Fraction of the states the last actor update anchored, per anchor (``anchor_q_filter``)."""
         self.export_tau = getattr(cfg, "export_ema_tau", 0.0)
         self.averaged = copy.deepcopy(self.actor).requires_grad_(False) if self.export_tau else None
 
@@ -96,6 +98,7 @@ class SAC:
         if self.averaged is not None:
             polyak(self.averaged, self.actor, self.export_tau)
         metrics["losses/actor_loss"] = loss.detach()
+        metrics.update({f"diag/{name}_anchor_kept": kept for name, kept in self.anchor_kept.items()})
         if self.alpha_opt is not None:
             alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
             self.alpha_opt.zero_grad()
@@ -127,7 +130,17 @@ class SAC:
             return None
         with torch.no_grad():
             prior_action = self.prior.deterministic(obs)
-        return (mean_action - prior_action).pow(2).mean()
+        return self._anchor_mse(obs, mean_action, prior_action, "prior")
+
+    def _anchor_mse(self, obs: torch.Tensor, own: torch.Tensor, reference: torch.Tensor, name: str) -> torch.Tensor:
+        """MSE of ``own`` actions to ``reference`` ones; with ``anchor_q_filter``, only on the states where
+        the critic values the reference action above the actor's own (Nair et al. 2018's Q-filter)."""
+        if not getattr(self.cfg, "anchor_q_filter", False):
+            return (own - reference).pow(2).mean()
+        with torch.no_grad():
+            keep = (self.critic(obs, reference).min(0).values > self.critic(obs, own).min(0).values).float()
+        self.anchor_kept[name] = keep.mean()
+        return (keep * (own - reference).pow(2).mean(-1)).mean()
 
     def actor_objective(
         self,
@@ -155,7 +168,7 @@ class SAC:
         weight = getattr(self.cfg, "bc_reg_weight", 0.0)
         if not weight:
             return None, {}
-        mse = (self.actor.deterministic(expert.obs) - expert.actions).pow(2).mean()
+        mse = self._anchor_mse(expert.obs, self.actor.deterministic(expert.obs), expert.actions, "demo")
         return weight * mse, {"losses/bc_reg_loss": mse.detach()}
 
     @torch.no_grad()
