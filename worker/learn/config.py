@@ -155,7 +155,9 @@ class BCSACConfig(SACConfig):
     anchor_q_filter: bool = False
     """Apply the two anchors (bc_reg_weight, prior_reg_weight) only on the states where the critic values
     the anchor's action (the demo's, the BC policy's) above the actor's own (the Q-filter of Nair et al.
-    2018). Off, a weak BC start anchors the policy to its own mistakes everywhere."""
+    2018). Measured harmful here, so off in every preset: right after BC the critic ranks the actor's own
+    action above the demo's on ~70 % of demo states and above BC's on ~84 % of states, the anchors fall
+    away and the policy collapses (drill seeds 42 / 97: 40 -> 0 %, 50 -> 5 %; docs/results.md D12)."""
     expert_batch_size: int = 256
     """Expert pairs per batch of the auxiliary actor terms (InfoNCE, BC regulariser), without replacement."""
     q_norm: Literal["mean_abs", "none"] = "mean_abs"
