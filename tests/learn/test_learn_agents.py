@@ -179,3 +179,22 @@ def test_the_q_filter_anchors_only_where_the_critic_prefers_the_anchor():
     cfg_off = config_object(resolve_config("bc-sac", "fast", {"hidden_sizes": [16]}))
     plain = SAC(cfg_off, 20, 8, torch.device("cpu"))
     assert plain._anchor_mse(obs, own, reference, "demo").item() == pytest.approx(0.25 / 8)
+
+
+def test_cl_detach_std_keeps_the_contrastive_gradient_off_the_noise_scale():
+    def log_std_grad(detach: bool) -> tuple[float, float]:
+        torch.manual_seed(0)
+        cfg = config_object(resolve_config("cl-sac", "fast", {
+            "hidden_sizes": [16], "cl_hidden_sizes": [16], "cl_same_state_negatives": 3,
+            "bc_reg_weight": 0.0, "cl_detach_std": detach}))
+        agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
+        agent.actor.reset_log_std(-3.0)  # inside the fast clamp [-20, -1.5]
+        loss, _ = agent.auxiliary_loss(_batch(32))
+        loss.backward()
+        last = agent.actor.net[-1]
+        return last.bias.grad[8:].abs().sum().item(), last.bias.grad[:8].abs().sum().item()
+
+    std_grad, mean_grad = log_std_grad(detach=False)
+    assert std_grad > 0 and mean_grad > 0  # the paper's form moves both
+    std_grad, mean_grad = log_std_grad(detach=True)
+    assert std_grad == 0 and mean_grad > 0

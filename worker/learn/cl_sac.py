@@ -83,7 +83,7 @@ class CLSAC(SAC):
         if expert is None:
             raise ValueError("CL-SAC needs an expert batch for its contrastive term")
         aux, metrics = super().auxiliary_loss(expert)
-        expert_pi, _, _ = self.actor.sample(expert.obs)  # reparameterised: L_CL's gradient reaches the actor
+        expert_pi = self._contrastive_sample(expert.obs)
         cl_loss, accuracy = info_nce(
             self.head(expert.obs, expert.actions),
             self.head(expert.obs, expert_pi),
@@ -93,6 +93,14 @@ class CLSAC(SAC):
         metrics.update({"losses/cl_loss": cl_loss.detach(), "diag/cl_accuracy": accuracy})
         term = self.cfg.cl_weight * cl_loss
         return (term if aux is None else aux + term), metrics
+
+    def _contrastive_sample(self, obs: torch.Tensor) -> torch.Tensor:
+        """a ~ pi(.|s_E), reparameterised so L_CL's gradient reaches the actor; with ``cl_detach_std`` it
+        reaches the mean only, so the term cannot lower the exploration noise."""
+        if not self.cfg.cl_detach_std:
+            return self.actor.sample(obs)[0]
+        mean, log_std = self.actor(obs)
+        return torch.tanh(mean + log_std.detach().exp() * torch.randn_like(mean))
 
     @torch.no_grad()
     def diagnostics(self, demos: Batch) -> dict[str, float]:

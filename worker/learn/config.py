@@ -178,6 +178,10 @@ class CLSACConfig(BCSACConfig):
     """Output size of the projection head."""
     cl_same_state_negatives: int = 0
     """Extra negatives g(s_j, a_E_k) per expert state (0 = the paper's batch negatives only)."""
+    cl_detach_std: bool = False
+    """Let L_CL's gradient reach the policy's mean but not its standard deviation (False = the paper:
+    both). A noisy sample embeds further from the expert's, so the paper's form also lowers the noise:
+    every CL-SAC run ended at log-std -5.1 to -5.6 against BC+SAC's -3.1 to -3.7 (docs/results.md, D13)."""
 
 
 @dataclass
