@@ -20,7 +20,7 @@ def _actions(result) -> np.ndarray:
 @pytest.mark.parametrize("algo", ["bc-sac", "cl-sac"])
 def test_the_average_starts_at_the_bc_policy_and_follows_the_actor(algo, tmp_path):
     bc_start = _actions(train(algo, tmp_path / "bc", **NO_ACTOR_UPDATES)[0])
-    actor = _actions(train(algo, tmp_path / "actor", **SHORT)[0])
+    actor = _actions(train(algo, tmp_path / "actor", **SHORT, export_ema_tau=0.0)[0])
     frozen = _actions(train(algo, tmp_path / "frozen", **SHORT, export_ema_tau=1e-12)[0])
     latest = _actions(train(algo, tmp_path / "latest", **SHORT, export_ema_tau=1.0)[0])
     halfway = _actions(train(algo, tmp_path / "halfway", **SHORT, export_ema_tau=0.05)[0])

@@ -328,12 +328,18 @@ _FAST_FINETUNE = {
     #   first ~300 updates shifted one joint's increments by -0.04 on every state (a bias that adds up over
     #   an episode) and the ball dipped 30 -> 0 %; with the ramp it went 30 -> 85 %, and no run dipped.
     "q_weight_warmup_updates": 2_000,
+    # - and the policy evaluated and exported is a running average of the actor (~the last 500 actor
+    #   updates): one actor's success swings by tens of points between evaluations 2k steps apart, and
+    #   on 8 runs trained identically with and without it the average ended +2 points ahead (-14..+12, D14).
+    "export_ema_tau": 0.002,
 }
 _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "sac": {**_FAST_SAC_FAMILY, "alpha": 0.01},
     "bc-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE},
-    # same-state negatives make the InfoNCE term action-sensitive (the paper's form is state-only)
-    "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8},
+    # same-state negatives make the InfoNCE term action-sensitive (the paper's form is state-only), and
+    # its gradient stops at the policy's mean: on the sampled action it also drove the exploration noise
+    # down to log-std -5.1..-5.6 (BC+SAC: -3.1..-3.7); detached, -3.8 (ball seed 215: 16 -> 40 %, D13)
+    "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8, "cl_detach_std": True},
     # AWAC: with advantages divided by mean|Q| (normalize_adv), lambda 1 leaves every weight at ~1.02, so
     # the actor clones its own failed replay as much as the demos (10-24 % on the bottle); lambda 0.02
     # makes the weights tell good actions from bad (44 %), and its noise is capped as for BC+SAC. Its
