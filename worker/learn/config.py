@@ -330,7 +330,7 @@ _FAST_FINETUNE = {
     "q_weight_warmup_updates": 2_000,
     # - and the policy evaluated and exported is a running average of the actor (~the last 500 actor
     #   updates): one actor's success swings by tens of points between evaluations 2k steps apart, and
-    #   on 8 runs trained identically with and without it the average ended +2 points ahead (-14..+12, D14).
+    #   on 10 runs trained identically with and without it the average ended +2.4 points ahead (-14..+12, D14).
     "export_ema_tau": 0.002,
 }
 _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
