@@ -1,8 +1,10 @@
 import pathlib
 
+import numpy as np
 from learn_fake_env import FakeGraspEnv, expert_episodes
 
 from worker.learn.demos import Demonstrations
+from worker.learn.policy import LoadedPolicy
 from worker.learn.runner import run_training
 
 TINY = {"hidden_sizes": [32, 32], "batch_size": 32, "eval_episodes": 2, "log_every": 50, "torch_threads": 1}
@@ -21,6 +23,20 @@ PER_ALGO = {
     "awac": {"offline_updates": 50, "learning_starts": 50},
     "ppo": {"n_steps": 64, "n_epochs": 2},
 }
+
+
+SHORT_FINETUNE = {"hidden_sizes": [32, 32], "bc_updates": 50, "learning_starts": 40, "critic_warmup_updates": 20,
+                  "total_env_steps": 160, "eval_every": 0, "checkpoint_every": 0, "expert_batch_size": 32}
+"""BC+SAC / CL-SAC in seconds: BC, 20 critic-only updates, then actor updates."""
+BEFORE_ACTOR = {**SHORT_FINETUNE, "critic_warmup_updates": 200}
+"""The same run, but the actor never updates (a warmup of 200 > the 160 - 40 steps that update)."""
+
+
+def policy_actions(result) -> np.ndarray:
+    """The exported policy's actions on 16 fixed observations."""
+    policy = LoadedPolicy.from_bytes(result.policy_bytes, result.policy_config)
+    obs = np.random.default_rng(0).normal(size=(16, 20)).astype(np.float32) * 0.1
+    return np.array([policy.act(o) for o in obs])
 
 
 class RecordingHooks:

@@ -2,9 +2,7 @@
 
 import numpy as np
 import pytest
-from learn_helpers import train
-
-from worker.learn.policy import LoadedPolicy
+from learn_helpers import policy_actions, train
 
 SHORT = {"hidden_sizes": [32, 32], "bc_updates": 50, "learning_starts": 40, "critic_warmup_updates": 20,
          "total_env_steps": 160, "eval_every": 0, "checkpoint_every": 0}
@@ -15,7 +13,4 @@ def test_the_policy_does_not_depend_on_how_often_the_diagnostics_ran(algo, tmp_p
     rare, _ = train(algo, tmp_path / "rare", **SHORT, log_every=1_000, log_interval_s=1e9)
     often, hooks = train(algo, tmp_path / "often", **SHORT, log_every=3, log_interval_s=1e9)
     assert sum("diag/prior_bias" in m for _, m in hooks.logs) > 20  # the diagnostics did run, often
-    obs = np.random.default_rng(0).normal(size=(16, 20)).astype(np.float32) * 0.1
-    actions = [np.array([LoadedPolicy.from_bytes(r.policy_bytes, r.policy_config).act(o) for o in obs])
-               for r in (rare, often)]
-    np.testing.assert_array_equal(*actions)  # bit for bit, not merely close
+    np.testing.assert_array_equal(policy_actions(rare), policy_actions(often))  # bit for bit, not merely close

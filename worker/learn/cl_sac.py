@@ -28,6 +28,7 @@ import torch.nn.functional as F
 from worker.learn.buffers import Batch
 from worker.learn.config import CLSACConfig
 from worker.learn.nets import ProjectionHead, adam
+from worker.learn.rng import isolated_rng
 from worker.learn.sac import SAC
 
 HEAD_SEED_OFFSET = 7_919
@@ -65,8 +66,7 @@ class CLSAC(SAC):
         # The head draws its initial weights from a stream of its own, so that the BC phase and the
         # critic warmup of a seed consume exactly the draws they do in BC+SAC: the two start their actor
         # updates from the same BC policy and the same replay, and the ablation compares the term alone.
-        with torch.random.fork_rng(devices=[device] if device.type == "cuda" else []):
-            torch.manual_seed(torch.initial_seed() + HEAD_SEED_OFFSET)
+        with isolated_rng(device, torch.initial_seed() + HEAD_SEED_OFFSET):
             self.head = ProjectionHead(obs_dim, act_dim, cfg.cl_hidden_sizes, cfg.cl_dim).to(device)
         # joint training: one optimiser over actor and head, both driven by the same backward pass
         # (the head at lr, the actor at actor_lr: the head starts from scratch, the actor from BC)

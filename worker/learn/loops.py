@@ -8,8 +8,7 @@ small log-std) collects the first ``learning_starts`` steps instead of uniform n
 ``critic_warmup_updates`` updates train only the critics so the actor is not pulled by an uncalibrated Q.
 """
 
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -18,26 +17,13 @@ from worker.learn.bc import BC, pretrain
 from worker.learn.buffers import ReplayBuffer, concat
 from worker.learn.config import CommonConfig
 from worker.learn.demos import Demonstrations
+from worker.learn.rng import isolated_rng
 
 StopFn = Callable[[], bool]
 DIAGNOSTIC_SEED = 7_919
 """Seed of the diagnostics' own RNG stream (offset by the update count, so batches vary over a run)."""
 DIAGNOSTIC_BATCH = 256
 """Demonstration transitions the collapse diagnostics are computed on at every metrics flush."""
-
-
-@contextmanager
-def isolated_rng(device: torch.device, salt: int) -> Iterator[None]:
-    """Run a block on its own torch RNG stream and restore the training stream afterwards.
-
-    Metrics are flushed every `log_every` steps *and* every `log_interval_s` seconds, so how often the
-    diagnostics run depends on the machine's speed. Drawing their samples from the training generator
-    made two runs of one seed diverge after the first flush (drill seed 42: 58 % and 80 %).
-    """
-    devices = [device] if device.type == "cuda" else []
-    with torch.random.fork_rng(devices=devices):
-        torch.manual_seed(DIAGNOSTIC_SEED + salt)
-        yield
 
 
 class Normaliser:
@@ -222,7 +208,7 @@ class OffPolicyTrainer:
         out = {**self.pretrain_metrics, **_floats(self.last), **self.stepper.episode_metrics()}
         self.pretrain_metrics = {}
         if self.demos is not None:
-            with torch.no_grad(), isolated_rng(self.device, self.updates):
+            with torch.no_grad(), isolated_rng(self.device, DIAGNOSTIC_SEED + self.updates):
                 out["diag/demo_mse"] = float(
                     (self.agent.actor.deterministic(self.demos.obs) - self.demos.actions).pow(2).mean()
                 )
