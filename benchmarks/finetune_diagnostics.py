@@ -55,7 +55,7 @@ def cloned_actor(demos: Demonstrations, updates: int, seed: int) -> SquashedGaus
     torch.manual_seed(seed)
     cfg = config_object(resolve_config("bc", "fast"))
     actor = SquashedGaussianActor(20, 8, cfg.hidden_sizes)
-    pretrain(actor, demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu")), updates, cfg.bc_lr, cfg.batch_size)
+    pretrain(actor, demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu"), 0.98), updates, cfg.bc_lr, cfg.batch_size)
     return actor
 
 
@@ -115,7 +115,7 @@ def bc_stability(args: argparse.Namespace) -> None:
         torch.manual_seed(seed)
         cfg = config_object(resolve_config("bc", "fast"))
         actor = SquashedGaussianActor(20, 8, cfg.hidden_sizes)
-        buf, done = demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu")), 0
+        buf, done = demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu"), 0.98), 0
         for upto in checkpoints:
             pretrain(actor, buf, upto - done, cfg.bc_lr, cfg.batch_size)
             done = upto
@@ -131,7 +131,7 @@ def shortcut(args: argparse.Namespace) -> None:
     from worker.learn.cl_sac import CLSAC
 
     demos = expert_demos(args.task, args.demos)
-    buf = demo_buffer(demos, Normaliser(), 0.01, torch.device("cpu"))
+    buf = demo_buffer(demos, Normaliser(), 0.01, torch.device("cpu"), 0.98)
     for negatives in (0, 8):
         torch.manual_seed(args.seed)
         cfg = config_object(resolve_config("cl-sac", "fast", {"cl_same_state_negatives": negatives}))

@@ -37,7 +37,7 @@ def test_bc_reduces_mse_on_toy_dataset():
     obs = rng.normal(size=(256, 20)).astype(np.float32)
     actions = np.tanh(obs[:, :8] * 0.7).astype(np.float32)
     demos = Demonstrations(obs, actions, np.zeros(256, np.float32), obs, np.zeros(256, bool), 1)
-    buf = demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu"))
+    buf = demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu"), 0.98)
     from worker.learn.nets import SquashedGaussianActor
 
     bc = BC(SquashedGaussianActor(20, 8, (64, 64)), lr=3e-3)

@@ -13,16 +13,21 @@ class Batch(NamedTuple):
     next_obs: torch.Tensor
     dones: torch.Tensor
     """1.0 where the transition ended the episode by termination (not by a time limit)."""
+    floors: torch.Tensor | None = None
+    """A known lower bound on the transition's value: the return a demonstration earned from there on
+    (-inf where none is known, i.e. on the policy's own transitions)."""
 
 
 def concat(a: Batch, b: Batch) -> Batch:
+    """The transitions of both batches (a batch without floors counts as floors of -inf)."""
+    a, b = (x if x.floors is not None else x._replace(floors=torch.full_like(x.rewards, -torch.inf)) for x in (a, b))
     return Batch(*(torch.cat([x, y]) for x, y in zip(a, b, strict=True)))
 
 
 class ReplayBuffer:
-    """Ring buffer of (s, a, r, s', done); a buffer built from demonstrations is never written again."""
+    """Ring buffer of (s, a, r, s', done, floor); a buffer built from demonstrations is never written again."""
 
-    FIELDS = ("obs", "actions", "rewards", "next_obs", "dones")
+    FIELDS = ("obs", "actions", "rewards", "next_obs", "dones", "floors")
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, device: torch.device | str = "cpu"):
         self.capacity, self.device = int(capacity), torch.device(device)
@@ -31,6 +36,7 @@ class ReplayBuffer:
         self.rewards = torch.zeros(self.capacity, device=self.device)
         self.next_obs = torch.zeros(self.capacity, obs_dim, device=self.device)
         self.dones = torch.zeros(self.capacity, device=self.device)
+        self.floors = torch.full((self.capacity,), -torch.inf, device=self.device)
         self.ptr = 0
         self.size = 0
 
@@ -46,6 +52,7 @@ class ReplayBuffer:
         self.rewards[i] = float(reward)
         self.next_obs[i] = torch.as_tensor(next_obs)
         self.dones[i] = float(done)
+        self.floors[i] = -torch.inf
         self.ptr = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
@@ -56,13 +63,15 @@ class ReplayBuffer:
         rewards: np.ndarray,
         next_obs: np.ndarray,
         dones: np.ndarray,
+        floors: np.ndarray | None = None,
     ) -> None:
-        """Append many transitions at once (they must fit without wrapping)."""
+        """Append many transitions at once (they must fit without wrapping); ``floors`` defaults to -inf."""
         n = len(obs)
         if self.ptr + n > self.capacity:
             raise ValueError(f"{n} transitions do not fit at position {self.ptr} of {self.capacity}")
         sl = slice(self.ptr, self.ptr + n)
-        for name, arr in zip(self.FIELDS, (obs, actions, rewards, next_obs, dones), strict=True):
+        floors = np.full(n, -np.inf) if floors is None else floors
+        for name, arr in zip(self.FIELDS, (obs, actions, rewards, next_obs, dones, floors), strict=True):
             getattr(self, name)[sl] = torch.as_tensor(np.asarray(arr, dtype=np.float32), device=self.device)
         self.ptr = (self.ptr + n) % self.capacity
         self.size = min(self.size + n, self.capacity)
@@ -89,4 +98,5 @@ class ReplayBuffer:
     def load_state_tensors(self, tensors: dict[str, torch.Tensor]) -> None:
         self.ptr, self.size = (int(v) for v in tensors["ptr"])
         for name in self.FIELDS:
-            getattr(self, name)[: self.size] = tensors[name].to(self.device)
+            if name in tensors:  # checkpoints from before `floors` lack it: -inf, as the policy's own data
+                getattr(self, name)[: self.size] = tensors[name].to(self.device)

@@ -158,6 +158,12 @@ class BCSACConfig(SACConfig):
     2018). Measured harmful here, so off in every preset: right after BC the critic ranks the actor's own
     action above the demo's on ~70 % of demo states and above BC's on ~84 % of states, the anchors fall
     away and the policy collapses (drill seeds 42 / 97: 40 -> 0 %, 50 -> 5 %; docs/results.md D12)."""
+    demo_return_floor: bool = False
+    """Raise the critic's TD target on demonstration transitions to the discounted return the demo earned
+    from there on (Cal-QL's Monte-Carlo floor, with the demonstrator as the reference policy). Right after
+    BC the critic is far below those returns and ranks the actor's action above the demo's on ~70 % of
+    demo states (D12); the floor states from the first update that the demo's action is worth at least
+    what it earned, so the Q-term cannot pull the policy off a grasp the demos show."""
     expert_batch_size: int = 256
     """Expert pairs per batch of the auxiliary actor terms (InfoNCE, BC regulariser), without replacement."""
     q_norm: Literal["mean_abs", "none"] = "mean_abs"

@@ -76,6 +76,19 @@ class Demonstrations:
             n_episodes=len(parts["obs"]),
         )
 
+    def returns_to_go(self, gamma: float, reward_scale: float = 1.0) -> np.ndarray:
+        """(N,) discounted return each transition's episode earned from that step on, rewards times
+        ``reward_scale``. An episode ends at a terminal step or where next_obs is not the following obs."""
+        rewards = self.rewards.astype(np.float64) * reward_scale
+        ends = self.terminals.copy()
+        ends[:-1] |= np.any(self.next_obs[:-1] != self.obs[1:], axis=1)
+        out = np.zeros(len(self), dtype=np.float64)
+        running = 0.0
+        for t in range(len(self) - 1, -1, -1):
+            running = rewards[t] + (0.0 if ends[t] else gamma * running)
+            out[t] = running
+        return out.astype(np.float32)
+
     def normalisation(self) -> tuple[np.ndarray, np.ndarray]:
         """Mean and std of the demonstration states (std floored at 1e-2)."""
         return self.obs.mean(axis=0), np.maximum(self.obs.std(axis=0), 1e-2)

@@ -42,8 +42,9 @@ class Normaliser:
 
 
 def demo_buffer(
-    demos: Demonstrations, norm: Normaliser, reward_scale: float, device: torch.device
+    demos: Demonstrations, norm: Normaliser, reward_scale: float, device: torch.device, gamma: float
 ) -> ReplayBuffer:
+    """The demonstrations as a replay buffer, each transition's floor its scaled return-to-go."""
     buf = ReplayBuffer(len(demos), demos.obs.shape[1], demos.actions.shape[1], device)
     buf.extend(
         norm(demos.obs),
@@ -51,6 +52,7 @@ def demo_buffer(
         demos.rewards * reward_scale,
         norm(demos.next_obs),
         demos.terminals.astype(np.float32),
+        demos.returns_to_go(gamma, reward_scale),
     )
     return buf
 

@@ -95,7 +95,7 @@ def _build(
     if needs_demos and (demos is None or len(demos) == 0):
         raise ValueError(f"Algorithm {algo!r} needs demonstrations")
     demos_buf = (
-        demo_buffer(demos, norm, cfg.reward_scale, device) if demos is not None and needs_demos else None
+        demo_buffer(demos, norm, cfg.reward_scale, device, cfg.gamma) if demos is not None and needs_demos else None
     )
     if algo == "bc":
         from worker.learn.bc import BC
