@@ -55,7 +55,8 @@ def cloned_actor(demos: Demonstrations, updates: int, seed: int) -> SquashedGaus
     torch.manual_seed(seed)
     cfg = config_object(resolve_config("bc", "fast"))
     actor = SquashedGaussianActor(20, 8, cfg.hidden_sizes)
-    pretrain(actor, demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu"), 0.98), updates, cfg.bc_lr, cfg.batch_size)
+    buf = demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu"), cfg.gamma)
+    pretrain(actor, buf, updates, cfg.bc_lr, cfg.batch_size)
     return actor
 
 
