@@ -116,7 +116,7 @@ def bc_stability(args: argparse.Namespace) -> None:
         torch.manual_seed(seed)
         cfg = config_object(resolve_config("bc", "fast"))
         actor = SquashedGaussianActor(20, 8, cfg.hidden_sizes)
-        buf, done = demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu"), 0.98), 0
+        buf, done = demo_buffer(demos, Normaliser(), 1.0, torch.device("cpu"), cfg.gamma), 0
         for upto in checkpoints:
             pretrain(actor, buf, upto - done, cfg.bc_lr, cfg.batch_size)
             done = upto

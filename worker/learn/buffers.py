@@ -19,8 +19,7 @@ class Batch(NamedTuple):
 
 
 def concat(a: Batch, b: Batch) -> Batch:
-    """The transitions of both batches (a batch without floors counts as floors of -inf)."""
-    a, b = (x if x.floors is not None else x._replace(floors=torch.full_like(x.rewards, -torch.inf)) for x in (a, b))
+    """The transitions of both batches (both sampled from replay buffers, so both carry floors)."""
     return Batch(*(torch.cat([x, y]) for x, y in zip(a, b, strict=True)))
 
 

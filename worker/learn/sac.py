@@ -62,7 +62,7 @@ class SAC:
             if self.cfg.backup_entropy:
                 next_q = next_q - alpha * next_log_prob
             target = batch.rewards + self.cfg.gamma * (1.0 - batch.dones) * next_q
-            floored = self._floor(target, batch.floors)
+            target, floored = self._floor(target, batch.floors)
         q = self.critic(batch.obs, batch.actions)
         qf_loss = 0.5 * (q - target).pow(2).mean(1).sum()  # eq. (8), summed over both critics
         self.critic_opt.zero_grad()
@@ -80,15 +80,16 @@ class SAC:
         polyak(self.critic_target, self.critic, self.cfg.tau)
         return metrics
 
-    def _floor(self, target: torch.Tensor, floors: torch.Tensor | None) -> dict[str, torch.Tensor]:
-        """With ``demo_return_floor``, raise the TD target, in place, to the batch's floors (the return a
-        demonstration earned from there on) and report on how many demo transitions the floor held."""
+    def _floor(
+        self, target: torch.Tensor, floors: torch.Tensor | None
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """With ``demo_return_floor``, the TD target raised to the batch's floors (the return a demonstration
+        earned from there on), and the share of demo transitions the floor held up."""
         if not getattr(self.cfg, "demo_return_floor", False) or floors is None:
-            return {}
+            return target, {}
         known = torch.isfinite(floors)
         lifted = (floors > target) & known
-        target.copy_(torch.maximum(target, floors))
-        return {"diag/floor_active": lifted.sum() / known.sum().clamp_min(1)}
+        return torch.maximum(target, floors), {"diag/floor_active": lifted.sum() / known.sum().clamp_min(1)}
 
     def _update_actor(
         self, obs: torch.Tensor, alpha: torch.Tensor, expert: Batch | None
