@@ -100,6 +100,14 @@ class SACConfig(CommonConfig):
     critic_layer_norm: bool = False
     """LayerNorm on the critics' hidden layers (RLPD, IBRL): bounds Q's extrapolation off the data. Only
     with rewards scaled to |Q| of ~1e2 (reward_scale): a normalised critic cannot reach |Q| ~ 5e4."""
+    collisions_end_training_episodes: bool = True
+    """Whether a collision ends a training episode, as it ends an evaluation one (True = the task's
+    default). False: training episodes run on through a collision, charged -Z2 at every step it lasts.
+    Ended, an early collision is the cheapest way out of an episode that is going badly (docs/results.md)."""
+    num_critics: int = 2
+    """Q-networks in the ensemble; the TD target and the actor both take their minimum (2 = clipped double
+    Q, the paper). More critics (SAC-N, EDAC) make the minimum pessimistic where they disagree, i.e. off
+    the data, which is where the actor's ascent on Q leads it first."""
     policy_delay: int = 1
     """Update the actor (and alpha) once every this many critic updates (TD3-style delay)."""
     actor_grad_clip: float = 0.0
@@ -122,6 +130,11 @@ class BCSACConfig(SACConfig):
     """Fraction of every SAC batch drawn from the never-evicted demonstration buffer."""
     critic_warmup_updates: int = 2_000
     """Critic-only updates after BC before the actor and alpha start to move."""
+    critic_burst_updates: int = 0
+    """Extra critic-only updates, all at once when the critic warm-up ends, on the demos and the replay
+    collected so far (0 = none). One update per env step with Polyak tau 0.005 propagates value slowly:
+    when the actor starts, Q at the demo actions is ~7 against the ~18 the demos earned and still
+    climbing until ~12k steps, so the actor first climbs a short-horizon critic."""
     actor_lr: float | None = None
     """Adam learning rate of the actor in Phase 2 (None = lr). Adam's first steps move every weight by
     ~lr whatever the gradient, so 7.3e-4 right after BC shifts the cloned policy (demo MSE 0.001 -> 0.03
@@ -372,6 +385,7 @@ _POSITIVE = {
     "expert_batch_size",
     "cl_hidden_sizes",
     "updates_per_step",
+    "num_critics",
     "policy_delay",
     "keep_checkpoints",
     "lr",

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from worker.learn.bc import BC, pretrain
-from worker.learn.buffers import ReplayBuffer, concat
+from worker.learn.buffers import Batch, ReplayBuffer, concat
 from worker.learn.config import CommonConfig
 from worker.learn.demos import Demonstrations
 from worker.learn.rng import isolated_rng
@@ -192,10 +192,13 @@ class OffPolicyTrainer:
             fraction *= min(1.0, since_warmup / ramp)
         return fraction
 
-    def _update(self) -> None:
+    def _batch(self) -> Batch:
+        """A training batch: replay, with ``demo_ratio`` of it from the demonstrations."""
         batch = self.replay.sample(self.cfg.batch_size - self.n_demo)
-        if self.n_demo:
-            batch = concat(batch, self.demos.sample(self.n_demo))
+        return concat(batch, self.demos.sample(self.n_demo)) if self.n_demo else batch
+
+    def _update(self) -> None:
+        batch = self._batch()
         expert = (
             self.demos.sample_unique(self.cfg.expert_batch_size) if self.agent.needs_expert_batch else None
         )
@@ -204,6 +207,13 @@ class OffPolicyTrainer:
         self.last = {**self.last, **self.agent.update(batch, expert, update_actor=not warming)}
         self.warmup_left -= int(warming)
         self.updates += 1
+        if warming and self.warmup_left == 0:
+            self._critic_burst()
+
+    def _critic_burst(self) -> None:
+        """``critic_burst_updates`` critic-only updates on the data so far, before the actor's first."""
+        for _ in range(getattr(self.cfg, "critic_burst_updates", 0)):
+            self.last = {**self.last, **self.agent.update(self._batch(), None, update_actor=False)}
 
     def metrics(self) -> dict[str, float]:
         """Training metrics and the collapse diagnostics; never moves the training RNG (see `isolated_rng`)."""

@@ -25,7 +25,9 @@ class SAC:
         self.actor = SquashedGaussianActor(
             obs_dim, act_dim, cfg.hidden_sizes, cfg.log_std_min, cfg.log_std_max
         ).to(device)
-        self.critic = TwinCritic(obs_dim, act_dim, cfg.hidden_sizes, layer_norm=cfg.critic_layer_norm).to(device)
+        self.critic = TwinCritic(
+            obs_dim, act_dim, cfg.hidden_sizes, n=cfg.num_critics, layer_norm=cfg.critic_layer_norm
+        ).to(device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.log_alpha = torch.tensor(math.log(cfg.alpha), device=device, requires_grad=cfg.autotune)
         self.target_entropy = -float(act_dim) if cfg.target_entropy is None else cfg.target_entropy

@@ -50,12 +50,16 @@ def cos_psi(n_hand: np.ndarray, hand_centre: np.ndarray, object_centre: np.ndarr
     return float(np.dot(n_hand, d) / denom) if denom > 1e-9 else 1.0
 
 
-def event_reward(events: Events, cfg: RewardConfig) -> float:
-    """Eq. 5, one value per step with priority success > collision > contact."""
+def event_reward(events: Events, cfg: RewardConfig, steps_held: int = 1) -> float:
+    """Eq. 5, one value per step with priority success > collision > contact.
+
+    ``steps_held``: the steps a success or a collision is charged for. One that ends the episode holds for
+    the steps the episode had left (the object stays lifted, the arm stays stopped), so the env charges Z1
+    or -Z2 for each of them (docs/sim.md)."""
     if events.success:
-        return cfg.z1
+        return cfg.z1 * steps_held
     if events.collision:
-        return -cfg.z2
+        return -cfg.z2 * steps_held
     if events.contact:
         return -cfg.z3
     return 0.0
@@ -68,13 +72,13 @@ def pose_reward(cos: float, cfg: RewardConfig) -> float:
 
 
 def reward_terms(
-    dist_sq: float, prev_dist_sq: float, events: Events, cos: float, cfg: RewardConfig
+    dist_sq: float, prev_dist_sq: float, events: Events, cos: float, cfg: RewardConfig, steps_held: int = 1
 ) -> dict[str, float]:
     """Eq. 4 split into its weighted terms; ``reward/total`` is their sum."""
     terms = {
         "reward/dist": -dist_sq,
         "reward/smooth": cfg.xi1 * (prev_dist_sq - dist_sq),
-        "reward/succ": cfg.xi2 * event_reward(events, cfg),
+        "reward/succ": cfg.xi2 * event_reward(events, cfg, steps_held),
         "reward/pose": cfg.xi3 * pose_reward(cos, cfg),
     }
     terms["reward/total"] = sum(terms.values())

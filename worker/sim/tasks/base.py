@@ -33,9 +33,10 @@ class Task(ABC):
     grasp_shift: float = 0.0  # m the palm sits behind the object centre along the finger direction
     region: Region = Region()
     physics_options: dict[str, object] = {}
-    revision: int = 2
-    """Bumped when a change alters the episodes of existing reset seeds, so result files made on an older
-    revision are redone (2: placements touching the robot at home are redrawn, docs/sim.md)."""
+    revision: int = 3
+    """Bumped when a change alters the episodes or the rewards of existing reset seeds, so result files made
+    on an older revision are redone (2: placements touching the robot at home are redrawn; 3: a collision
+    that ends the episode is charged -Z2 for every step it had left, docs/sim.md)."""
 
     def __init__(self, client: BulletClient, **options: object) -> None:
         if options:
