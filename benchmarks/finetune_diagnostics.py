@@ -4,6 +4,8 @@ Runs without the database or Celery, on scripted-expert demonstrations (the same
 headset streams), so every figure of the method section can be rerun on any machine:
 
     python benchmarks/finetune_diagnostics.py reward-audit --task bottle          # D0: returns by reward term
+    python benchmarks/finetune_diagnostics.py escape --task drill \\
+        --policy collides=benchmarks/results/finetune/d17-policies/drill-collides-early.safetensors  # D17
     python benchmarks/finetune_diagnostics.py bc-stability --task bottle --seeds 0,1,2   # D5
     python benchmarks/finetune_diagnostics.py shortcut --task bottle              # D7: InfoNCE shortcut
     python benchmarks/finetune_diagnostics.py run --algo cl-sac --seed 42 --steps 10000 \\
@@ -105,6 +107,64 @@ def reward_audit(args: argparse.Namespace) -> None:
     print(json.dumps({"policy": "uniform random", **uniform}))
 
 
+DIVE = np.array([0, 1, 1, 0, 0, 0, 0, 0], dtype=np.float32)
+"""Shoulder and elbow down at full speed: the arm meets the table within ~20 steps."""
+
+
+def episode_values(env, policy, episodes: int, gamma: float, reset=lambda: None) -> dict[str, float]:
+    """Return per episode, undiscounted and discounted at ``gamma``, in the learner's units (rewards / 100)."""
+    rows = []
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=EVAL_SEED + ep)
+        reset()
+        rewards, done = [], False
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            rewards.append(0.01 * reward)
+            done = terminated or truncated
+        rows.append({"return": sum(rewards), "discounted": sum(gamma**t * r for t, r in enumerate(rewards)),
+                     "success": float(info["success"]), "collision": float(info["collision"]),
+                     "length": len(rewards)})
+    return {k: round(float(np.mean([r[k] for r in rows])), 2) for k in rows[0]}
+
+
+def load_policy(path: pathlib.Path):
+    """An exported policy: ``path`` (safetensors) with its JSON config beside it."""
+    from worker.learn.policy import LoadedPolicy
+
+    return LoadedPolicy.from_bytes(path.read_bytes(), json.loads(path.with_suffix(".json").read_text()))
+
+
+def noisy(policy, rng: np.random.Generator, sigma: float):
+    """``policy`` with the Gaussian exploration noise of a BC-initialised actor (log-std -3)."""
+    return lambda obs: np.clip(policy(obs) + rng.normal(0.0, sigma, 8), -1, 1).astype(np.float32)
+
+
+def escape(args: argparse.Namespace) -> None:
+    """D17: what an episode ended by a collision pays, against the BC start and the expert, per reading."""
+    import worker.sim
+    from worker.sim.expert import ScriptedExpert
+
+    gamma = config_object(resolve_config("cl-sac", "fast")).gamma
+    demos = expert_demos(args.task, args.demos)
+    actor = cloned_actor(demos, args.bc_updates, args.seed)
+    for held in (False, True):
+        env, rng = worker.sim.make_env(args.task, reward={"hold_terminal_events": held}), np.random.default_rng(0)
+        expert = ScriptedExpert(env)
+        policies = {"expert": (expert.act, expert.reset), "BC": (deterministic(actor, rng), lambda: None),
+                    "BC + N(0, 0.05^2)": (deterministic(actor, rng, 0.05), lambda: None),
+                    "dive into the table": (lambda obs: DIVE, lambda: None)}
+        for spec in args.policy:
+            name, path = spec.split("=", 1)
+            loaded = load_policy(pathlib.Path(path))
+            policies[name] = (loaded.act, lambda: None)
+            policies[f"{name} + N(0, 0.05^2)"] = (noisy(loaded.act, rng, 0.05), lambda: None)
+        for name, (policy, reset) in policies.items():
+            values = episode_values(env, policy, args.episodes, gamma, reset)
+            print(json.dumps({"held": held, "policy": name, **values}), flush=True)
+        env.close()
+
+
 def bc_stability(args: argparse.Namespace) -> None:
     """D5: closed-loop success of BC checkpoints over seeds (train MSE keeps falling)."""
     import worker.sim
@@ -198,7 +258,7 @@ def run(args: argparse.Namespace) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in ("reward-audit", "bc-stability", "shortcut", "run"):
+    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "run"):
         p = sub.add_parser(name)
         p.add_argument("--task", default="bottle")
         p.add_argument("--demos", type=int, default=15)
@@ -208,6 +268,8 @@ def main() -> None:
     sub.choices["bc-stability"].add_argument("--seeds", default="0,1,2")
     sub.choices["bc-stability"].add_argument("--checkpoints", default="500,1000,2000,3000")
     sub.choices["shortcut"].add_argument("--updates", type=int, default=1000)
+    sub.choices["escape"].add_argument("--policy", action="append", default=[],
+                                       help="NAME=PATH of an exported policy (.safetensors, its .json beside)")
     p = sub.choices["run"]
     p.add_argument("--algo", default="cl-sac")
     p.add_argument("--steps", type=int, default=10_000)
@@ -217,7 +279,9 @@ def main() -> None:
     p.add_argument("--final-episodes", type=int, default=50, help="a final evaluation of the exported policy")
     p.add_argument("--out", required=True)
     args = parser.parse_args()
-    {"reward-audit": reward_audit, "bc-stability": bc_stability, "shortcut": shortcut, "run": run}[args.command](args)
+    commands = {"reward-audit": reward_audit, "escape": escape, "bc-stability": bc_stability, "shortcut": shortcut,
+                "run": run}
+    commands[args.command](args)
 
 
 if __name__ == "__main__":

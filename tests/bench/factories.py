@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from backend.runs_service import build_train_config
+from worker.bench.plan import ReproduceOptions, dataset_name
 from worker.bench.results import (
     CodeVersion,
     Convergence,
@@ -39,6 +40,7 @@ def make_summary(algorithm: str = "cl-sac", seed: int = 42, success: float = 0.9
                                 wall_s=120.0 if converged else None, evaluations=2 if converged else None,
                                 theta=0.8, window=3),
         metrics={"diag/demo_mse": Curve(step=[100, 200], value=[0.01, 0.02])}, wall_s=300.0, eval_wall_s=20.0,
-        dataset=f"repro-spread-{task}" if n_demos else None, code=CodeVersion(commit="0123456789abcdef", dirty=False),
+        dataset=dataset_name(ReproduceOptions(), task) if n_demos else None,
+        code=CodeVersion(commit="0123456789abcdef", dirty=False),
         machine=Machine(host="test", worker="bench-0@test", processor="cpu", cores=2, platform="linux"),
         run_id=seed, eval_run_id=seed + 1, finished_at="2026-12-18T00:00:00Z", command="dexlab bench reproduce")

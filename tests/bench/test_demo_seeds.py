@@ -46,5 +46,8 @@ def test_reproduce_records_its_demos_stratified_unless_told_otherwise(monkeypatc
     opts = ReproduceOptions(algorithms=["bc"], seeds=[42], ablation=[], spread=spread)
     rp.record_demos(plan_jobs(opts), opts, Path("logs"), lambda text: None)
     (args,) = calls
-    assert args[args.index("--dataset") + 1] == dataset and args[args.index("--episodes") + 1] == batch
+    from worker.bench.results import task_revision
+
+    revised = f"{dataset}-r{task_revision('bottle')}"
+    assert args[args.index("--dataset") + 1] == revised and args[args.index("--episodes") + 1] == batch
     assert ("--spread" in args) is spread and args[args.index("--seed") + 1] == "1"

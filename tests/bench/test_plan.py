@@ -8,7 +8,7 @@ import pytest
 
 from tests.bench.factories import make_summary
 from worker.bench.plan import ReproduceOptions, parse_scale, parse_variant, pending, plan_jobs
-from worker.bench.results import write_result
+from worker.bench.results import task_revision, write_result
 
 
 def _opts(**kw) -> ReproduceOptions:  # noqa: ANN003
@@ -93,15 +93,28 @@ def test_dry_run_lists_what_runs_and_what_is_skipped(tmp_path: Path) -> None:
 def test_demos_recorded_another_way_make_their_files_and_runs_distinct(tmp_path: Path) -> None:
     spread, consecutive = plan_jobs(_opts(algorithms=["cl-sac"], seeds=[42])), plan_jobs(
         _opts(algorithms=["cl-sac"], seeds=[42], spread=False))
-    assert (spread[0].dataset, consecutive[0].dataset) == ("repro-spread-bottle", "repro-bottle")
-    assert spread[0].run_name == "repro-spread-bottle-cl-sac-s42-d15"
-    assert consecutive[0].run_name == "repro-bottle-cl-sac-s42-d15"  # the name older databases hold
+    rev = task_revision("bottle")
+    assert (spread[0].dataset, consecutive[0].dataset) == (f"repro-spread-bottle-r{rev}", f"repro-bottle-r{rev}")
+    assert spread[0].run_name == f"repro-spread-bottle-r{rev}-cl-sac-s42-d15"
+    assert consecutive[0].run_name == f"repro-bottle-r{rev}-cl-sac-s42-d15"
     _written(consecutive[0], tmp_path)
     summary_path = consecutive[0].key.path(tmp_path)
-    text = summary_path.read_text().replace('"repro-spread-bottle"', '"repro-bottle"')
+    text = summary_path.read_text().replace(f'"repro-spread-bottle-r{rev}"', f'"repro-bottle-r{rev}"')
     summary_path.write_text(text)
     assert pending(consecutive, tmp_path, 50)[1] == consecutive
     assert pending(spread, tmp_path, 50)[1] == []  # same file, other demos: redone
+
+
+def test_demos_recorded_on_an_older_revision_are_not_reused(tmp_path: Path) -> None:
+    """A recording stores the rewards of its revision: a file from an older one's dataset is redone."""
+    job = plan_jobs(_opts(algorithms=["cl-sac"], seeds=[42]))[0]
+    rev = task_revision("bottle")
+    _written(job, tmp_path)
+    assert pending([job], tmp_path, 50)[1] == [job]
+    summary_path = job.key.path(tmp_path)
+    summary_path.write_text(summary_path.read_text().replace(f'"repro-spread-bottle-r{rev}"',
+                                                             f'"repro-spread-bottle-r{rev - 1}"'))
+    assert pending([job], tmp_path, 50)[1] == []
 
 
 def test_a_variant_may_set_its_own_budget() -> None:

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from tests.bench.factories import make_summary
 from worker.bench.curves import mean_curve, plot_curves
 from worker.bench.report import DISCUSSION_MARK, ablation_table, iqm_table, render, table_iii, table_iv
-from worker.bench.results import write_result
+from worker.bench.results import task_revision, write_result
 from worker.bench.stats import bootstrap_ci, iqm, stratified_bootstrap_ci
 
 
@@ -178,7 +178,8 @@ def test_runs_from_an_older_task_revision_are_marked_where_they_count() -> None:
     old = runs[0].model_copy(update={"task_revision": 1})  # cl-sac seed 42
     page = render([old, *runs[1:]], root=Path("r"), figure="c.png")
     assert "| metric | BC | SAC | Ours (CL-SAC)† |" in page
-    assert "1 files are from an older revision of their task** (bottle: revision [1] of 2" in page
+    stale = f"1 files are from an older revision of their task** (bottle: revision [1] of {task_revision('bottle')}"
+    assert stale in page
     assert "| bottle | Ours (CL-SAC)† | 42 |" in page and "| bottle | Ours (CL-SAC) | 97 |" in page
 
 

@@ -93,3 +93,37 @@ def test_action_from_targets_is_normalised_and_clipped(make):
     q = env.robot.arm_joint_positions()
     a = env.action_from_targets(q + np.array([0.03, -1.0, 0, 0, 0, 0]), closure=1.0, opposition=0.0)
     np.testing.assert_allclose(a, [0.5, -1, 0, 0, 0, 0, 1, -1], atol=1e-5)
+
+
+
+def _episode(env, obs, policy) -> tuple[int, dict]:
+    """Steps taken and the last info of the episode that starts at ``obs``, under ``policy(obs)``."""
+    done, steps = False, 0
+    while not done:
+        obs, _, terminated, truncated, info = env.step(policy(obs))
+        done, steps = terminated or truncated, steps + 1
+    return steps, info
+
+
+def test_an_event_that_ends_the_episode_is_charged_for_every_step_it_had_left(make):
+    """Revision 3 (docs/sim.md): the object stays lifted, the stopped arm stays in its collision, until T."""
+    from worker.sim.expert import ScriptedExpert
+
+    env = make("bottle")
+    expert = ScriptedExpert(env)
+    obs, _ = env.reset(seed=0)
+    expert.reset()
+    steps, info = _episode(env, obs, expert.act)
+    assert info["success"] and steps < EPISODE_STEPS
+    assert info["reward/succ"] == pytest.approx(1000 * (EPISODE_STEPS - steps + 1))
+    dive = np.array([0, 1, 1, 0, 0, 0, 0, 0], dtype=np.float32)  # shoulder and elbow down into the table
+    steps, info = _episode(env, env.reset(seed=0)[0], lambda _: dive)
+    assert info["collision"] and steps < EPISODE_STEPS
+    assert info["reward/succ"] == pytest.approx(-100 * (EPISODE_STEPS - steps + 1))
+    going_on = make("bottle", terminate_on_collision=False)  # a collision that does not end it: once per step
+    obs, _ = going_on.reset(seed=0)
+    charged = [going_on.step(dive)[4]["reward/succ"] for _ in range(EPISODE_STEPS)]
+    assert -100.0 in charged and min(charged) == -100.0
+    once = make("bottle", reward={"hold_terminal_events": False})  # revision 2's reading
+    steps, info = _episode(once, once.reset(seed=0)[0], lambda _: dive)
+    assert info["collision"] and info["reward/succ"] == -100.0

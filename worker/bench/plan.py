@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from backend.runs_service import DEMO_ALGORITHMS, budget_field, build_train_config
-from worker.bench.results import ResultKey, RunSummary, matches, read_result
+from worker.bench.results import ResultKey, RunSummary, matches, read_result, task_revision
 from worker.learn.config import ALGORITHMS
 
 
@@ -93,7 +93,13 @@ def parse_scale(text: str) -> dict[str, float]:
 
 
 def dataset_name(opts: ReproduceOptions, task: str) -> str:
-    """The gateway-recorded dataset of one task."""
+    """The gateway-recorded dataset of one task on its current revision: a recording stores the rewards
+    of the revision it was made on, so a new revision (docs/sim.md) records its own demonstrations."""
+    return f"{dataset_base(opts, task)}-r{task_revision(task)}"
+
+
+def dataset_base(opts: ReproduceOptions, task: str) -> str:
+    """The dataset name without its revision: how the demonstrations are recorded."""
     return f"{opts.dataset_prefix}-{'spread-' if opts.spread else ''}{task}"
 
 

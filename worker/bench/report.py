@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections import defaultdict
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -36,9 +37,9 @@ STALE_MARK = "†"
 
 def other_demos(run: RunSummary) -> bool:
     """True when the run learned from a dataset recorded otherwise than `dexlab bench reproduce` records now."""
-    from worker.bench.plan import ReproduceOptions, dataset_name
+    from worker.bench.plan import ReproduceOptions, dataset_base
 
-    return run.dataset is not None and run.dataset != dataset_name(ReproduceOptions(), run.task)
+    return run.dataset is not None and re.sub(r"-r\d+$", "", run.dataset) != dataset_base(ReproduceOptions(), run.task)
 
 
 def outdated(run: RunSummary) -> bool:

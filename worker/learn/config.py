@@ -353,6 +353,11 @@ _FAST_FINETUNE = {
     #   updates): one actor's success swings by tens of points between evaluations 2k steps apart, and
     #   on 10 runs trained identically with and without it the average ended +2.4 points ahead (-14..+12, D14).
     "export_ema_tau": 0.002,
+    # - and 10,000 critic-only updates on the BC replay and the demos before the actor's first: one update
+    #   per env step leaves Q at the demo actions at a fifth of what the demos earned when the actor starts
+    #   (task revision 3: ~20 against ~100), and the ball's seed 215 then dipped 75 -> 30 %; with the
+    #   burst Q starts at ~70-80 and the dip is 75 -> 50 % (D17).
+    "critic_burst_updates": 10_000,
 }
 _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "sac": {**_FAST_SAC_FAMILY, "alpha": 0.01},

@@ -158,7 +158,7 @@ class DexGraspEnv(gym.Env):
         dist = float(np.sum((state - self.target_state) ** 2))
         # an event that ends the episode holds for the steps it had left: the object stays lifted, the arm stopped
         ends = events.success or (events.collision and self.terminate_on_collision)
-        steps_held = self.episode_steps - self._t + 1 if ends else 1
+        steps_held = self.episode_steps - self._t + 1 if ends and self.reward_config.hold_terminal_events else 1
         terms = reward_terms(
             dist, self._prev_dist, events, cos_psi(normal, palm, obj), self.reward_config, steps_held
         )

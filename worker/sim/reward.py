@@ -31,6 +31,9 @@ class RewardConfig:
     """Pose slope when cos(psi) > lambda_th."""
     lambda_th: float = 0.75
     """Geometric-reasoning threshold on cos(psi)."""
+    hold_terminal_events: bool = True
+    """Charge a success or collision that ends the episode for every step it had left (task revision 3,
+    docs/sim.md); False charges it once, as revision 2 did."""
 
     @classmethod
     def from_options(cls, options: dict[str, float] | RewardConfig | None) -> RewardConfig:
