@@ -25,9 +25,9 @@ OFF_POLICY = {"learning_starts": 100, "buffer_size": 10_000}
 PER_ALGO = {
     "bc": {"bc_updates": 100},
     "sac": OFF_POLICY,
-    "bc-sac": {**OFF_POLICY, "bc_updates": 50, "critic_warmup_updates": 20},
-    "cl-sac": {**OFF_POLICY, "bc_updates": 50, "critic_warmup_updates": 20, "expert_batch_size": 32,
-               "cl_hidden_sizes": [32, 32], "cl_dim": 16},
+    "bc-sac": {**OFF_POLICY, "bc_updates": 50, "critic_warmup_updates": 20, "critic_burst_updates": 100},
+    "cl-sac": {**OFF_POLICY, "bc_updates": 50, "critic_warmup_updates": 20, "critic_burst_updates": 100,
+               "expert_batch_size": 32, "cl_hidden_sizes": [32, 32], "cl_dim": 16},
     "awac": {**OFF_POLICY, "offline_updates": 20},
     "ppo": {"n_steps": 100, "n_epochs": 2},
 }

@@ -11,10 +11,11 @@ TINY = {"hidden_sizes": [32, 32], "batch_size": 32, "eval_episodes": 2, "log_eve
 PER_ALGO = {
     "bc": {"bc_updates": 200, "eval_every": 100, "checkpoint_every": 100},
     "sac": {"learning_starts": 50},
-    "bc-sac": {"bc_updates": 50, "critic_warmup_updates": 20, "learning_starts": 50},
+    "bc-sac": {"bc_updates": 50, "critic_warmup_updates": 20, "critic_burst_updates": 100, "learning_starts": 50},
     "cl-sac": {
         "bc_updates": 50,
         "critic_warmup_updates": 20,
+        "critic_burst_updates": 100,
         "learning_starts": 50,
         "expert_batch_size": 32,
         "cl_hidden_sizes": [32, 32],
@@ -26,6 +27,7 @@ PER_ALGO = {
 
 
 SHORT_FINETUNE = {"hidden_sizes": [32, 32], "bc_updates": 50, "learning_starts": 40, "critic_warmup_updates": 20,
+                  "critic_burst_updates": 100,
                   "total_env_steps": 160, "eval_every": 0, "checkpoint_every": 0, "expert_batch_size": 32}
 """BC+SAC / CL-SAC in seconds: BC, 20 critic-only updates, then actor updates."""
 BEFORE_ACTOR = {**SHORT_FINETUNE, "critic_warmup_updates": 200}

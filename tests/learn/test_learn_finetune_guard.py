@@ -21,6 +21,7 @@ BURST = {
     "bc_updates": 300,
     "learning_starts": 100,
     "critic_warmup_updates": 100,
+    "critic_burst_updates": 500,
     "total_env_steps": 600,
     "eval_every": 100,
     "eval_episodes": 5,

@@ -5,6 +5,7 @@ import pytest
 from learn_helpers import policy_actions, train
 
 SHORT = {"hidden_sizes": [32, 32], "bc_updates": 50, "learning_starts": 40, "critic_warmup_updates": 20,
+         "critic_burst_updates": 100,
          "total_env_steps": 160, "eval_every": 0, "checkpoint_every": 0}
 
 

@@ -133,8 +133,9 @@ class BCSACConfig(SACConfig):
     critic_burst_updates: int = 0
     """Extra critic-only updates, all at once when the critic warm-up ends, on the demos and the replay
     collected so far (0 = none). One update per env step with Polyak tau 0.005 propagates value slowly:
-    when the actor starts, Q at the demo actions is ~7 against the ~18 the demos earned and still
-    climbing until ~12k steps, so the actor first climbs a short-horizon critic."""
+    when the actor starts, Q at the demo actions is a fraction of what the demos earned (task revision 2:
+    ~7 of ~18; revision 3: ~20 of ~100) and climbs for another ~10k steps, so without the burst the actor
+    first climbs a short-horizon critic (docs/results.md, D17)."""
     actor_lr: float | None = None
     """Adam learning rate of the actor in Phase 2 (None = lr). Adam's first steps move every weight by
     ~lr whatever the gradient, so 7.3e-4 right after BC shifts the cloned policy (demo MSE 0.001 -> 0.03

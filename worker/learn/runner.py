@@ -103,6 +103,8 @@ def _build(
         return BCTrainer(cfg, BC.from_config(cfg, OBS_DIM, ACT_DIM, device), demos_buf)
     env = env_factory(seed)
     if not getattr(cfg, "collisions_end_training_episodes", True):
+        if not hasattr(env.unwrapped, "terminate_on_collision"):
+            raise ValueError("collisions_end_training_episodes=false needs an env with terminate_on_collision")
         env.unwrapped.terminate_on_collision = False
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     if algo == "ppo":
