@@ -103,11 +103,13 @@ class SACConfig(CommonConfig):
     collisions_end_training_episodes: bool = True
     """Whether a collision ends a training episode, as it ends an evaluation one (True = the task's
     default). False: training episodes run on through a collision, charged -Z2 at every step it lasts.
-    Ended, an early collision is the cheapest way out of an episode that is going badly (docs/results.md)."""
+    Measured on the drill's dip: it stays (docs/results.md, D17), so True in every preset; task revision 3
+    holds the terminal events instead."""
     num_critics: int = 2
     """Q-networks in the ensemble; the TD target and the actor both take their minimum (2 = clipped double
     Q, the paper). More critics (SAC-N, EDAC) make the minimum pessimistic where they disagree, i.e. off
-    the data, which is where the actor's ascent on Q leads it first."""
+    the data, which is where the actor's ascent on Q leads it first. Measured on the drill's dip: it
+    stays (docs/results.md, D17), so 2 in every preset."""
     policy_delay: int = 1
     """Update the actor (and alpha) once every this many critic updates (TD3-style delay)."""
     actor_grad_clip: float = 0.0
@@ -356,8 +358,8 @@ _FAST_FINETUNE = {
     "export_ema_tau": 0.002,
     # - and 10,000 critic-only updates on the BC replay and the demos before the actor's first: one update
     #   per env step leaves Q at the demo actions at a fifth of what the demos earned when the actor starts
-    #   (task revision 3: ~20 against ~100), and the ball's seed 215 then dipped 75 -> 30 %; with the
-    #   burst Q starts at ~70-80 and the dip is 75 -> 50 % (D17).
+    #   (task revision 3: ~20 against ~100); with the burst it starts at ~70-80, and the ball's seed 215
+    #   falls later (60 % at 6k instead of 30 %), though it still falls (D17).
     "critic_burst_updates": 10_000,
 }
 _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
