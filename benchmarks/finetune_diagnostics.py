@@ -82,13 +82,17 @@ def rollouts(env, policy, episodes: int) -> dict[str, float]:
     return {k: round(float(np.mean([r[k] for r in rows])), 3) for k in rows[0]}
 
 
+def noisy(policy, rng: np.random.Generator, sigma: float):
+    """``policy`` with the Gaussian exploration noise of a BC-initialised actor (log-std -3)."""
+    return lambda obs: np.clip(policy(obs) + rng.normal(0.0, sigma, 8), -1, 1).astype(np.float32)
+
+
 def deterministic(actor: SquashedGaussianActor, rng: np.random.Generator, sigma: float = 0.0):
     def act(obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            a = actor.deterministic(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy()
-        return np.clip(a + rng.normal(0.0, sigma, a.shape), -1, 1).astype(np.float32) if sigma else a
+            return actor.deterministic(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0))[0].numpy()
 
-    return act
+    return noisy(act, rng, sigma) if sigma else act
 
 
 def reward_audit(args: argparse.Namespace) -> None:
@@ -133,11 +137,6 @@ def load_policy(path: pathlib.Path):
     from worker.learn.policy import LoadedPolicy
 
     return LoadedPolicy.from_bytes(path.read_bytes(), json.loads(path.with_suffix(".json").read_text()))
-
-
-def noisy(policy, rng: np.random.Generator, sigma: float):
-    """``policy`` with the Gaussian exploration noise of a BC-initialised actor (log-std -3)."""
-    return lambda obs: np.clip(policy(obs) + rng.normal(0.0, sigma, 8), -1, 1).astype(np.float32)
 
 
 def escape(args: argparse.Namespace) -> None:

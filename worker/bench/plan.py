@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -101,6 +102,11 @@ def dataset_name(opts: ReproduceOptions, task: str) -> str:
 def dataset_base(opts: ReproduceOptions, task: str) -> str:
     """The dataset name without its revision: how the demonstrations are recorded."""
     return f"{opts.dataset_prefix}-{'spread-' if opts.spread else ''}{task}"
+
+
+def without_revision(dataset: str) -> str:
+    """``dataset`` without the revision suffix `dataset_name` adds (older names have none)."""
+    return re.sub(r"-r\d+$", "", dataset)
 
 
 def plan_jobs(opts: ReproduceOptions) -> list[Job]:

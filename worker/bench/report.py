@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import re
 from collections import defaultdict
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -37,9 +36,9 @@ STALE_MARK = "†"
 
 def other_demos(run: RunSummary) -> bool:
     """True when the run learned from a dataset recorded otherwise than `dexlab bench reproduce` records now."""
-    from worker.bench.plan import ReproduceOptions, dataset_base
+    from worker.bench.plan import ReproduceOptions, dataset_base, without_revision
 
-    return run.dataset is not None and re.sub(r"-r\d+$", "", run.dataset) != dataset_base(ReproduceOptions(), run.task)
+    return run.dataset is not None and without_revision(run.dataset) != dataset_base(ReproduceOptions(), run.task)
 
 
 def outdated(run: RunSummary) -> bool:

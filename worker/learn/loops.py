@@ -212,8 +212,10 @@ class OffPolicyTrainer:
 
     def _critic_burst(self) -> None:
         """``critic_burst_updates`` critic-only updates on the data so far, before the actor's first."""
+        metrics: dict[str, torch.Tensor] = {}
         for _ in range(getattr(self.cfg, "critic_burst_updates", 0)):
-            self.last = {**self.last, **self.agent.update(self._batch(), None, update_actor=False)}
+            metrics = self.agent.update(self._batch(), None, update_actor=False)
+        self.last = {**self.last, **metrics}
 
     def metrics(self) -> dict[str, float]:
         """Training metrics and the collapse diagnostics; never moves the training RNG (see `isolated_rng`)."""

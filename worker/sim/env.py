@@ -156,14 +156,14 @@ class DexGraspEnv(gym.Env):
         )
         self._touched |= events.touching
         dist = float(np.sum((state - self.target_state) ** 2))
+        terminated = events.success or (events.collision and self.terminate_on_collision)
         # an event that ends the episode holds for the steps it had left: the object stays lifted, the arm stopped
-        ends = events.success or (events.collision and self.terminate_on_collision)
-        steps_held = self.episode_steps - self._t + 1 if ends and self.reward_config.hold_terminal_events else 1
+        held = terminated and self.reward_config.hold_terminal_events
+        steps_held = self.episode_steps - self._t + 1 if held else 1
         terms = reward_terms(
             dist, self._prev_dist, events, cos_psi(normal, palm, obj), self.reward_config, steps_held
         )
         self._prev_dist = dist
-        terminated = events.success or (events.collision and self.terminate_on_collision)
         truncated = not terminated and self._t >= self.episode_steps
         obs = self._observation(state, self.detector.observe(obj, self.np_random))
         return obs, terms["reward/total"], terminated, truncated, _info(terms, events)

@@ -26,7 +26,7 @@ class BallTask(Task):
     grasp_shift = 0.015  # cradle the ball toward the fingers, away from the wrist
     region = Region(x=(0.40, 0.52), y=(-0.12, 0.12), yaw=(-np.pi, np.pi))
     physics_options = {"numSolverIterations": 50}  # the FEM grasp slips with fewer (53% vs 100% expert)
-    revision = 2  # no reset of the ball touched the robot (base revision 2), so it skipped to 2 at the collision charge
+    revision = 2  # no ball reset touched the robot (base revision 2), so the held events of revision 3 made it 2
 
     def __init__(self, client: BulletClient, mode: str = DEFAULT_MODE) -> None:
         if mode not in MODES:

@@ -35,8 +35,8 @@ class Task(ABC):
     physics_options: dict[str, object] = {}
     revision: int = 3
     """Bumped when a change alters the episodes or the rewards of existing reset seeds, so result files made
-    on an older revision are redone (2: placements touching the robot at home are redrawn; 3: a collision
-    that ends the episode is charged -Z2 for every step it had left, docs/sim.md)."""
+    on an older revision are redone (2: placements touching the robot at home are redrawn; 3: a success or
+    collision that ends the episode is charged for every step it had left, docs/sim.md)."""
 
     def __init__(self, client: BulletClient, **options: object) -> None:
         if options:
