@@ -39,9 +39,8 @@ def test_reproduce_records_its_demos_stratified_unless_told_otherwise(monkeypatc
     monkeypatch.setattr(rp, "usable_demos", lambda name: next(counts))
     monkeypatch.setattr(rp, "session_scope", contextlib.nullcontext)
     monkeypatch.setattr(rp, "create_token", lambda session, **kw: (None, "tok"))
-    monkeypatch.setattr(rp, "_spawn", lambda args, log: object())
+    monkeypatch.setattr(rp, "start_gateway", lambda log: (object(), "ws://127.0.0.1:1234"))
     monkeypatch.setattr(rp, "stop_process", lambda proc: None)
-    monkeypatch.setattr(rp.time, "sleep", lambda s: None)
     monkeypatch.setattr(rp.subprocess, "run", lambda args, check: calls.append(list(args)))
     opts = ReproduceOptions(algorithms=["bc"], seeds=[42], ablation=[], spread=spread)
     rp.record_demos(plan_jobs(opts), opts, Path("logs"), lambda text: None)
@@ -51,3 +50,32 @@ def test_reproduce_records_its_demos_stratified_unless_told_otherwise(monkeypatc
     revised = f"{dataset}-r{task_revision('bottle')}"
     assert args[args.index("--dataset") + 1] == revised and args[args.index("--episodes") + 1] == batch
     assert ("--spread" in args) is spread and args[args.index("--seed") + 1] == "1"
+    assert args[args.index("--url") + 1] == "ws://127.0.0.1:1234"  # its own gateway, not the configured port
+
+
+def test_two_reproductions_record_through_gateways_of_their_own(dexlab_env: dict[str, str], tmp_path: Path):
+    """Two `bench reproduce` side by side each get a listening gateway on its own port (SO_REUSEPORT would
+    otherwise let the second share the first one's port and lose its headset when the first stops)."""
+    import worker.bench.reproduce as rp
+
+    first, url_a = rp.start_gateway(tmp_path / "a.log")
+    try:
+        second, url_b = rp.start_gateway(tmp_path / "b.log")
+        try:
+            assert url_a != url_b and first.poll() is None and second.poll() is None
+        finally:
+            rp.stop_process(second)
+    finally:
+        rp.stop_process(first)
+    assert first.returncode is not None and second.returncode is not None
+
+
+def test_a_gateway_that_dies_at_start_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path):
+    import subprocess
+    import sys
+
+    import worker.bench.reproduce as rp
+
+    monkeypatch.setattr(rp, "_spawn", lambda args, log: subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"]))
+    with pytest.raises(RuntimeError, match="exited with status 3 before it listened"):
+        rp.start_gateway(tmp_path / "gw.log")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -64,7 +65,7 @@ def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,
         if job.dataset is not None and job.key.n_demos:
             have = needed.get(job.dataset, (job.key.task, 0))[1]
             needed[job.dataset] = (job.key.task, max(have, job.key.n_demos))
-    gateway, token = None, None
+    gateway, url, token = None, "", None
     stats: dict[str, dict[str, int]] = {}
     try:
         for name, (task, count) in needed.items():
@@ -73,12 +74,12 @@ def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,
                 if gateway is None:
                     with session_scope() as session:
                         token = create_token(session, scope=Scope.write, name="bench-reproduce")[1]
-                    gateway = _spawn(["gateway"], log_dir / "gateway.log")
-                    time.sleep(3.0)
+                    gateway, url = start_gateway(log_dir / "gateway.log")
                 batch = count - have + (0 if opts.spread else 2)  # a spread batch is one grid: no spares
                 say(f"recording {batch} demos of {task} through the gateway into {name!r}")
                 subprocess.run([*DEXLAB, "sim-headset", "--task", task, "--dataset", name, "--episodes",
-                                str(batch), "--rate", str(opts.headset_rate), "--fast", "--token", str(token),
+                                str(batch), "--rate", str(opts.headset_rate), "--fast", "--url", url,
+                                "--token", str(token),
                                 "--seed", str(demo_seed(recorded)), *(["--spread"] if opts.spread else [])],
                                check=True)
                 recorded += batch
@@ -246,6 +247,33 @@ def start_workers(count: int, log_dir: Path) -> list[subprocess.Popen[bytes]]:
     """Start `count` worker processes for the reproduction (one torch thread each)."""
     return [_spawn(["worker", "--name", f"bench-{i}@%h", "--loglevel", "WARNING"], log_dir / f"worker-{i}.log")
             for i in range(count)]
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 nothing listens on now (the kernel's pick)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def start_gateway(log: Path, timeout_s: float = 30.0) -> tuple[subprocess.Popen[bytes], str]:
+    """A gateway of this reproduction's own on a free port, once it accepts connections; returns it and its URL.
+
+    Its own port, not DEXLAB_GATEWAY_PORT: the gateway binds with SO_REUSEPORT, so a second reproduction
+    on the same port would share the first one's connections and lose them when the first stops it."""
+    port = free_port()
+    proc = _spawn(["gateway", "--host", "127.0.0.1", "--port", str(port)], log)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"the gateway exited with status {proc.returncode} before it listened; see {log}")
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
+            return proc, f"ws://127.0.0.1:{port}"
+        except OSError:
+            time.sleep(0.2)
+    stop_process(proc)
+    raise RuntimeError(f"the gateway did not listen on port {port} within {timeout_s:.0f} s; see {log}")
 
 
 def _spawn(args: list[str], log: Path) -> subprocess.Popen[bytes]:
