@@ -105,8 +105,9 @@ def _episode(env, obs, policy) -> tuple[int, dict]:
     return steps, info
 
 
-def test_an_event_that_ends_the_episode_is_charged_for_every_step_it_had_left(make):
-    """Revision 3 (docs/sim.md): the object stays lifted, the stopped arm stays in its collision, until T."""
+def test_an_event_that_ends_the_episode_is_charged_as_held_for_a_fixed_count_of_steps(make):
+    """Revision 4 (docs/sim.md): the object stays lifted, the stopped arm in its collision, for 50 steps
+    whatever step the event came at; revision 3 charged the steps the episode had left."""
     from worker.sim.expert import ScriptedExpert
 
     env = make("bottle")
@@ -115,11 +116,18 @@ def test_an_event_that_ends_the_episode_is_charged_for_every_step_it_had_left(ma
     expert.reset()
     steps, info = _episode(env, obs, expert.act)
     assert info["success"] and steps < EPISODE_STEPS
-    assert info["reward/succ"] == pytest.approx(1000 * (EPISODE_STEPS - steps + 1))
+    assert info["reward/succ"] == pytest.approx(1000 * 50)
     dive = np.array([0, 1, 1, 0, 0, 0, 0, 0], dtype=np.float32)  # shoulder and elbow down into the table
-    steps, info = _episode(env, env.reset(seed=0)[0], lambda _: dive)
-    assert info["collision"] and steps < EPISODE_STEPS
-    assert info["reward/succ"] == pytest.approx(-100 * (EPISODE_STEPS - steps + 1))
+    dive_steps, info = _episode(env, env.reset(seed=0)[0], lambda _: dive)
+    assert info["collision"] and dive_steps < EPISODE_STEPS and dive_steps != steps
+    assert info["reward/succ"] == pytest.approx(-100 * 50)
+    left = make("bottle", reward={"held_steps": None})  # revision 3: the steps the episode had left
+    obs, _ = left.reset(seed=0)
+    expert = ScriptedExpert(left)
+    expert.reset()
+    assert _episode(left, obs, expert.act)[1]["reward/succ"] == pytest.approx(1000 * (EPISODE_STEPS - steps + 1))
+    assert _episode(left, left.reset(seed=0)[0], lambda _: dive)[1]["reward/succ"] == pytest.approx(
+        -100 * (EPISODE_STEPS - dive_steps + 1))
     going_on = make("bottle", terminate_on_collision=False)  # a collision that does not end it: once per step
     obs, _ = going_on.reset(seed=0)
     charged = [going_on.step(dive)[4]["reward/succ"] for _ in range(EPISODE_STEPS)]
@@ -127,3 +135,8 @@ def test_an_event_that_ends_the_episode_is_charged_for_every_step_it_had_left(ma
     once = make("bottle", reward={"hold_terminal_events": False})  # revision 2's reading
     steps, info = _episode(once, once.reset(seed=0)[0], lambda _: dive)
     assert info["collision"] and info["reward/succ"] == -100.0
+
+
+def test_a_hold_of_no_steps_is_refused(make):
+    with pytest.raises(ValueError, match="held_steps must be a positive"):
+        make("bottle", reward={"held_steps": 0})

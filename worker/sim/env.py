@@ -157,9 +157,7 @@ class DexGraspEnv(gym.Env):
         self._touched |= events.touching
         dist = float(np.sum((state - self.target_state) ** 2))
         terminated = events.success or (events.collision and self.terminate_on_collision)
-        # an event that ends the episode holds for the steps it had left: the object stays lifted, the arm stopped
-        held = terminated and self.reward_config.hold_terminal_events
-        steps_held = self.episode_steps - self._t + 1 if held else 1
+        steps_held = self._steps_held() if terminated else 1
         terms = reward_terms(
             dist, self._prev_dist, events, cos_psi(normal, palm, obj), self.reward_config, steps_held
         )
@@ -167,6 +165,14 @@ class DexGraspEnv(gym.Env):
         truncated = not terminated and self._t >= self.episode_steps
         obs = self._observation(state, self.detector.observe(obj, self.np_random))
         return obs, terms["reward/total"], terminated, truncated, _info(terms, events)
+
+    def _steps_held(self) -> int:
+        """Steps an event that ends the episode at this step is charged for: the object stays lifted, the
+        arm stopped (revision 4: a fixed count; revision 3: the steps the episode had left)."""
+        cfg = self.reward_config
+        if not cfg.hold_terminal_events:
+            return 1
+        return cfg.held_steps if cfg.held_steps is not None else self.episode_steps - self._t + 1
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":

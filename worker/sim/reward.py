@@ -32,8 +32,12 @@ class RewardConfig:
     lambda_th: float = 0.75
     """Geometric-reasoning threshold on cos(psi)."""
     hold_terminal_events: bool = True
-    """Charge a success or collision that ends the episode for every step it had left (task revision 3,
+    """Charge a success or collision that ends the episode as held for several steps (task revisions 3-4,
     docs/sim.md); False charges it once, as revision 2 did."""
+    held_steps: int | None = 50
+    """Steps a held event is charged for, whatever step it came at (revision 4): the terminal reward then
+    depends on the state alone, as the 20-d state does not carry t. None charges the steps the episode had
+    left, T - t + 1 (revision 3), so the same success paid up to 4x more early than late."""
 
     @classmethod
     def from_options(cls, options: dict[str, float] | RewardConfig | None) -> RewardConfig:
@@ -43,7 +47,10 @@ class RewardConfig:
         unknown = set(options) - valid
         if unknown:
             raise ValueError(f"Unknown reward parameter(s) {sorted(unknown)}. Available: {sorted(valid)}")
-        return cls(**options)
+        cfg = cls(**options)
+        if cfg.held_steps is not None and cfg.held_steps < 1:
+            raise ValueError(f"held_steps must be a positive number of steps or None, not {cfg.held_steps}.")
+        return cfg
 
 
 def cos_psi(n_hand: np.ndarray, hand_centre: np.ndarray, object_centre: np.ndarray) -> float:
@@ -56,9 +63,9 @@ def cos_psi(n_hand: np.ndarray, hand_centre: np.ndarray, object_centre: np.ndarr
 def event_reward(events: Events, cfg: RewardConfig, steps_held: int = 1) -> float:
     """Eq. 5, one value per step with priority success > collision > contact.
 
-    ``steps_held``: the steps a success or a collision is charged for. One that ends the episode holds for
-    the steps the episode had left (the object stays lifted, the arm stays stopped), so the env charges Z1
-    or -Z2 for each of them (docs/sim.md)."""
+    ``steps_held``: the steps a success or a collision is charged for. One that ends the episode holds (the
+    object stays lifted, the arm stays stopped), so the env charges Z1 or -Z2 for each step it is held
+    (``RewardConfig.held_steps``, docs/sim.md)."""
     if events.success:
         return cfg.z1 * steps_held
     if events.collision:

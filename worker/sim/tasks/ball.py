@@ -26,7 +26,7 @@ class BallTask(Task):
     grasp_shift = 0.015  # cradle the ball toward the fingers, away from the wrist
     region = Region(x=(0.40, 0.52), y=(-0.12, 0.12), yaw=(-np.pi, np.pi))
     physics_options = {"numSolverIterations": 50}  # the FEM grasp slips with fewer (53% vs 100% expert)
-    revision = 2  # no ball reset touched the robot (base revision 2), so the held events of revision 3 made it 2
+    revision = 3  # no ball reset touched the robot (base revision 2): held events made it 2, a fixed hold 3
 
     def __init__(self, client: BulletClient, mode: str = DEFAULT_MODE) -> None:
         if mode not in MODES:

@@ -33,10 +33,11 @@ class Task(ABC):
     grasp_shift: float = 0.0  # m the palm sits behind the object centre along the finger direction
     region: Region = Region()
     physics_options: dict[str, object] = {}
-    revision: int = 3
+    revision: int = 4
     """Bumped when a change alters the episodes or the rewards of existing reset seeds, so result files made
     on an older revision are redone (2: placements touching the robot at home are redrawn; 3: a success or
-    collision that ends the episode is charged for every step it had left, docs/sim.md)."""
+    collision that ends the episode is charged for every step it had left; 4: for a fixed 50 steps instead,
+    docs/sim.md)."""
 
     def __init__(self, client: BulletClient, **options: object) -> None:
         if options:
