@@ -50,9 +50,24 @@ def train(
     send_run(run)
     typer.echo(f"queued run {run.id}: {algo} on {task}, seed {seed}, {run.total_steps:,} steps")
     status = "queued" if detach else wait_for_run(run.id)
+    if status == "succeeded":
+        _say_exported_policy(run.id)
     typer.echo(run.id)
     if status not in ("queued", "succeeded"):
         raise typer.Exit(1)
+
+
+def _say_exported_policy(run_id: int) -> None:
+    """Name the policy a finished run exported, with the command that evaluates it."""
+    from sqlalchemy import select
+
+    from backend.db.engine import get_sessionmaker
+    from backend.db.models import Policy
+
+    with get_sessionmaker()() as session:
+        policy_id = session.scalar(select(Policy.id).where(Policy.run_id == run_id).order_by(Policy.id.desc()))
+    if policy_id is not None:
+        typer.echo(f"exported policy {policy_id}: dexlab eval run --policy {policy_id}")
 
 
 @eval_app.command("run")

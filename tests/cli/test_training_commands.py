@@ -10,9 +10,10 @@ import sys
 from pathlib import Path
 
 import httpx
+from sqlalchemy import select
 
 from backend.db.engine import session_scope
-from backend.db.models import Evaluation, Run, RunStatus
+from backend.db.models import Evaluation, Policy, Run, RunStatus
 from tests.utils.processes import REPO_ROOT, dexlab_process, start_worker, stop_process, wait_for
 
 TINY_BC = {"hidden_sizes": [32, 32], "batch_size": 32, "eval_episodes": 2, "eval_every": 0, "torch_threads": 1}
@@ -44,10 +45,13 @@ def test_demos_then_train_waits_and_prints_the_run_id_last(dexlab_env: dict[str,
     finally:
         stop_process(worker)
     assert out.returncode == 0, out.stderr
-    run_id = int(out.stdout.strip().splitlines()[-1])
+    *_, exported, last = out.stdout.strip().splitlines()
+    run_id = int(last)
     with session_scope() as session:
         run = session.get(Run, run_id)
         assert run.status == RunStatus.succeeded and run.algorithm == "bc" and run.total_steps == 50
+        policy = session.scalar(select(Policy).where(Policy.run_id == run_id))
+    assert exported == f"exported policy {policy.id}: dexlab eval run --policy {policy.id}"
 
 
 def _free_port() -> int:
