@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from tests.browser.conftest import screenshot
-from tests.headsets.conftest import make_self_signed
+from tests.headsets.conftest import free_port, make_self_signed
 from tests.utils.processes import REPO_ROOT, dexlab_process
 
 
@@ -115,7 +115,7 @@ def test_dexlab_up_serves_https_and_wss_with_a_certificate(tmp_path: Path) -> No
 
 def test_gateway_with_half_a_tls_setting_fails_in_one_line(dexlab_env, tmp_path: Path) -> None:  # noqa: ANN001
     cert = make_self_signed(tmp_path)
-    proc = dexlab_process(["gateway", "--workers", "1"], {**dexlab_env, "DEXLAB_TLS_CERT": str(cert.cert)},
-                          tmp_path / "gateway.log")
+    env = {**dexlab_env, "DEXLAB_TLS_CERT": str(cert.cert), "DEXLAB_GATEWAY_PORT": str(free_port())}
+    proc = dexlab_process(["gateway", "--workers", "1"], env, tmp_path / "gateway.log")  # a busy 8765 fails first
     assert proc.wait(timeout=60) == 2
     assert (tmp_path / "gateway.log").read_text().strip().splitlines()[-1].startswith("error: DEXLAB_TLS_KEY: ")
