@@ -39,6 +39,10 @@ class RewardConfig:
     depends on the state alone, as the 20-d state does not carry t. None charges the steps the episode had
     left, T - t + 1 (revision 3), so the same success paid up to 4x more early than late."""
 
+    def __post_init__(self) -> None:
+        if self.held_steps is not None and self.held_steps < 1:
+            raise ValueError(f"held_steps must be a positive number of steps or None, not {self.held_steps}.")
+
     @classmethod
     def from_options(cls, options: dict[str, float] | RewardConfig | None) -> RewardConfig:
         if options is None or isinstance(options, RewardConfig):
@@ -47,10 +51,7 @@ class RewardConfig:
         unknown = set(options) - valid
         if unknown:
             raise ValueError(f"Unknown reward parameter(s) {sorted(unknown)}. Available: {sorted(valid)}")
-        cfg = cls(**options)
-        if cfg.held_steps is not None and cfg.held_steps < 1:
-            raise ValueError(f"held_steps must be a positive number of steps or None, not {cfg.held_steps}.")
-        return cfg
+        return cls(**options)
 
 
 def cos_psi(n_hand: np.ndarray, hand_centre: np.ndarray, object_centre: np.ndarray) -> float:
