@@ -8,6 +8,8 @@ headset streams), so every figure of the method section can be rerun on any mach
         --policy collides=benchmarks/results/finetune/d17-policies/drill-collides-early.safetensors  # D17
     python benchmarks/finetune_diagnostics.py bc-stability --task bottle --seeds 0,1,2   # D5
     python benchmarks/finetune_diagnostics.py shortcut --task bottle              # D7: InfoNCE shortcut
+    python benchmarks/finetune_diagnostics.py bias --task ball --seeds 42,215,97 \\
+        --offset a2=-0.03 --offset a0=-0.015,a2=-0.03                              # D19: a shift every state shares
     python benchmarks/finetune_diagnostics.py run --algo cl-sac --seed 42 --steps 10000 \\
         --set '{"bc_reg_weight": 0}' --out benchmarks/results/finetune/cl-sac-nobc-42.jsonl
 
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
+import re
 import sys
 import tempfile
 import time
@@ -206,6 +209,37 @@ def shortcut(args: argparse.Namespace) -> None:
                           **{k.split("/")[1]: round(diag[k], 3) for k in keys}}), flush=True)
 
 
+def parse_offset(spec: str) -> np.ndarray:
+    """``"a0=-0.015,a2=-0.03"`` as an 8-d action offset (dimensions not named stay 0)."""
+    offset = np.zeros(8, dtype=np.float32)
+    for part in spec.split(","):
+        name, value = part.split("=")
+        if not re.fullmatch(r"a[0-7]", name.strip()):
+            raise SystemExit(f"offset dimension {name!r}: expected a0 ... a7")
+        offset[int(name.strip()[1])] = float(value)
+    return offset
+
+
+def bias(args: argparse.Namespace) -> None:
+    """D19: how much a constant action shift on every state (what ``shift/a*`` logs) costs the BC policy."""
+    import worker.sim
+
+    demos = expert_demos(args.task, args.demos)
+    env = worker.sim.make_env(args.task)
+    offsets = {"none": np.zeros(8, dtype=np.float32), **{spec: parse_offset(spec) for spec in args.offset}}
+    for seed in (int(s) for s in args.seeds.split(",")):
+        actor = cloned_actor(demos, args.bc_updates, seed)
+        for sigma in (0.0, args.noise):
+            for name, offset in offsets.items():
+                rng = np.random.default_rng(seed)
+                base = deterministic(actor, rng, sigma)
+                result = rollouts(env, lambda obs: np.clip(base(obs) + offset, -1, 1).astype(np.float32),
+                                  args.episodes)
+                print(json.dumps({"seed": seed, "noise": sigma, "offset": name, "success": result["success"],
+                                  "contact": result["contact"], "collision": result["collision"],
+                                  "length": result["length"], "return": result["return"]}), flush=True)
+
+
 class _JsonlHooks:
     def __init__(self, out: pathlib.Path):
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -257,7 +291,7 @@ def run(args: argparse.Namespace) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "run"):
+    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "bias", "run"):
         p = sub.add_parser(name)
         p.add_argument("--task", default="bottle")
         p.add_argument("--demos", type=int, default=15)
@@ -267,6 +301,11 @@ def main() -> None:
     sub.choices["bc-stability"].add_argument("--seeds", default="0,1,2")
     sub.choices["bc-stability"].add_argument("--checkpoints", default="500,1000,2000,3000")
     sub.choices["shortcut"].add_argument("--updates", type=int, default=1000)
+    sub.choices["bias"].add_argument("--seeds", default="42,215,97")
+    sub.choices["bias"].add_argument("--offset", action="append", default=[],
+                                     help="a constant action offset, e.g. a0=-0.015,a2=-0.03 (repeatable)")
+    sub.choices["bias"].add_argument("--noise", type=float, default=0.05,
+                                     help="exploration noise of the training episodes (log-std -3)")
     sub.choices["escape"].add_argument("--policy", action="append", default=[],
                                        help="NAME=PATH of an exported policy (.safetensors, its .json beside)")
     p = sub.choices["run"]
@@ -279,7 +318,7 @@ def main() -> None:
     p.add_argument("--out", required=True)
     args = parser.parse_args()
     commands = {"reward-audit": reward_audit, "escape": escape, "bc-stability": bc_stability, "shortcut": shortcut,
-                "run": run}
+                "bias": bias, "run": run}
     commands[args.command](args)
 
 

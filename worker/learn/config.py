@@ -159,6 +159,13 @@ class BCSACConfig(SACConfig):
     """Weight of an MSE between the actor's mean action and the frozen BC policy's on every batch state
     (replay too, not only the demos): the demo anchor alone leaves the policy free on the states the
     demos never reach, where the collapse happens (demo MSE stays ~0.004 while success falls to 0)."""
+    prior_shift_weight: float = 0.0
+    """Weight of the squared batch-mean shift of the actor's mean action from the frozen BC policy's,
+    summed over action dimensions (0 = off). The MSE anchor weighs a shift that every state shares no
+    more than one that differs per state, but the arm's actions are joint increments, so a shared shift
+    adds up over an episode: the first actor updates move the elbow by -0.02 to -0.04 on every demo state
+    (``shift/a2``) and the ball's training episodes turn into timeouts (docs/results.md, D19). This term
+    pins the shared part only; per-state corrections stay under the MSE anchors."""
     prior_ema_tau: float = 0.0
     """After each actor update, move the frozen prior toward the actor by this Polyak fraction (0 = the BC
     policy stays the prior). A small value turns the anchor into a trust region around the recent policy,

@@ -39,7 +39,9 @@ class SAC:
         self.critic_updates = 0
         self.actor_updates = 0
         self.prior_weight = getattr(cfg, "prior_reg_weight", 0.0)
-        self.prior = copy.deepcopy(self.actor).requires_grad_(False) if self.prior_weight else None
+        self.shift_weight = getattr(cfg, "prior_shift_weight", 0.0)
+        needs_prior = self.prior_weight or self.shift_weight
+        self.prior = copy.deepcopy(self.actor).requires_grad_(False) if needs_prior else None
         self.anchor_kept: dict[str, torch.Tensor] = {}
         """Fraction of the states the last actor update anchored, per anchor (``anchor_q_filter``)."""
         self.export_tau = getattr(cfg, "export_ema_tau", 0.0)
@@ -139,13 +141,19 @@ class SAC:
         """The actor that is evaluated and exported: the weight average when ``export_ema_tau`` > 0."""
         return self.averaged if self.averaged is not None else self.actor
 
-    def _prior_loss(self, obs: torch.Tensor, mean_action: torch.Tensor) -> torch.Tensor | None:
-        """MSE of the actor's mean action to the frozen BC policy's on ``obs`` (None without a prior)."""
+    def _prior_loss(self, obs: torch.Tensor, mean_action: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The anchors to the frozen BC policy on ``obs``: the MSE of the actor's mean action to the prior's
+        (``prior``) and the squared batch-mean shift summed over dimensions (``shift``); empty without a prior."""
         if self.prior is None:
-            return None
+            return {}
         with torch.no_grad():
             prior_action = self.prior.deterministic(obs)
-        return self._anchor_mse(obs, mean_action, prior_action, "prior")
+        losses = {}
+        if self.prior_weight:
+            losses["prior"] = self._anchor_mse(obs, mean_action, prior_action, "prior")
+        if self.shift_weight:
+            losses["shift"] = (mean_action - prior_action).mean(0).pow(2).sum()
+        return losses
 
     def _anchor_mse(self, obs: torch.Tensor, own: torch.Tensor, reference: torch.Tensor, name: str) -> torch.Tensor:
         """MSE of ``own`` actions to ``reference`` ones; with ``anchor_q_filter``, only on the states where
@@ -162,14 +170,15 @@ class SAC:
         sac_term: torch.Tensor,
         q_pi: torch.Tensor,
         expert: Batch | None,
-        prior_mse: torch.Tensor | None = None,
+        prior_losses: dict[str, torch.Tensor] | None = None,
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """The SAC term plus auxiliary terms; with any, the SAC term is divided by mean|Q| (q_norm)."""
         aux, metrics = self.auxiliary_loss(expert)
-        if prior_mse is not None:
-            term = self.prior_weight * prior_mse
+        weights = {"prior": self.prior_weight, "shift": self.shift_weight}
+        for name, value in (prior_losses or {}).items():
+            term = weights[name] * value
             aux = term if aux is None else aux + term
-            metrics["losses/prior_reg_loss"] = prior_mse.detach()
+            metrics[f"losses/{name}_reg_loss"] = value.detach()
         if aux is None:
             return sac_term, metrics
         scale = q_pi.detach().abs().mean().clamp_min(1e-6).reciprocal()
