@@ -229,7 +229,7 @@ def bias(args: argparse.Namespace) -> None:
     offsets = {"none": np.zeros(8, dtype=np.float32), **{spec: parse_offset(spec) for spec in args.offset}}
     for seed in (int(s) for s in args.seeds.split(",")):
         actor = cloned_actor(demos, args.bc_updates, seed)
-        for sigma in (0.0, args.noise):
+        for sigma in sorted({0.0, args.noise}):
             for name, offset in offsets.items():
                 rng = np.random.default_rng(seed)
                 base = deterministic(actor, rng, sigma)
