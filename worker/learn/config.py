@@ -163,9 +163,11 @@ class BCSACConfig(SACConfig):
     """Weight of the squared batch-mean shift of the actor's mean action from the frozen BC policy's,
     summed over action dimensions (0 = off). The MSE anchor weighs a shift that every state shares no
     more than one that differs per state, but the arm's actions are joint increments, so a shared shift
-    adds up over an episode: the first actor updates move the elbow by -0.02 to -0.04 on every demo state
-    (``shift/a2``) and the ball's training episodes turn into timeouts (docs/results.md, D19). This term
-    pins the shared part only; per-state corrections stay under the MSE anchors."""
+    adds up over an episode: a base-yaw shift of -0.015 on every state halves a BC policy's success on the
+    ball, and the dipping ball runs shift it that much. This term pins the shared part only; per-state
+    corrections stay under the MSE anchors. Off in every preset: at 10 or 50 it removes ball seed 42's
+    dip, but the bottle and the drill improve on BC by shared shifts too, and at 50 bottle seed 215 ended at
+    84 % instead of 100 % (docs/results.md, D19)."""
     prior_ema_tau: float = 0.0
     """After each actor update, move the frozen prior toward the actor by this Polyak fraction (0 = the BC
     policy stays the prior). A small value turns the anchor into a trust region around the recent policy,
