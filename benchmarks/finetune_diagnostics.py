@@ -220,6 +220,11 @@ def parse_offset(spec: str) -> np.ndarray:
     return offset
 
 
+def offset_policy(policy, offset: np.ndarray):
+    """``policy`` with ``offset`` added to every action (clipped to [-1, 1])."""
+    return lambda obs: np.clip(policy(obs) + offset, -1, 1).astype(np.float32)
+
+
 def bias(args: argparse.Namespace) -> None:
     """D19: how much a constant action shift on every state (what ``shift/a*`` logs) costs the BC policy."""
     import worker.sim
@@ -231,10 +236,8 @@ def bias(args: argparse.Namespace) -> None:
         actor = cloned_actor(demos, args.bc_updates, seed)
         for sigma in sorted({0.0, args.noise}):
             for name, offset in offsets.items():
-                rng = np.random.default_rng(seed)
-                base = deterministic(actor, rng, sigma)
-                result = rollouts(env, lambda obs: np.clip(base(obs) + offset, -1, 1).astype(np.float32),
-                                  args.episodes)
+                policy = offset_policy(deterministic(actor, np.random.default_rng(seed), sigma), offset)
+                result = rollouts(env, policy, args.episodes)
                 print(json.dumps({"seed": seed, "noise": sigma, "offset": name, "success": result["success"],
                                   "contact": result["contact"], "collision": result["collision"],
                                   "length": result["length"], "return": result["return"]}), flush=True)
