@@ -1,8 +1,10 @@
 import pathlib
 
 import numpy as np
+import torch
 from learn_fake_env import FakeGraspEnv, expert_episodes
 
+from worker.learn.buffers import Batch
 from worker.learn.demos import Demonstrations
 from worker.learn.policy import LoadedPolicy
 from worker.learn.runner import run_training
@@ -92,3 +94,10 @@ def train(algo: str, tmp: pathlib.Path, hooks=None, **overrides):
         env_factory=lambda seed: FakeGraspEnv(),
     )
     return result, hooks
+
+
+def random_batch(n: int = 16) -> Batch:
+    """A batch of ``n`` random 20-d / 8-d transitions for agent unit tests."""
+    return Batch(
+        torch.randn(n, 20), torch.rand(n, 8) * 2 - 1, torch.randn(n), torch.randn(n, 20), torch.zeros(n)
+    )

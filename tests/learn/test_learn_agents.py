@@ -2,19 +2,13 @@ import pathlib
 
 import pytest
 import torch
+from learn_helpers import random_batch
 
 from worker.learn import checkpoint
-from worker.learn.buffers import Batch
 from worker.learn.cl_sac import CLSAC
 from worker.learn.config import config_object, resolve_config
 from worker.learn.runner import run_training
 from worker.learn.sac import SAC
-
-
-def _batch(n=16):
-    return Batch(
-        torch.randn(n, 20), torch.rand(n, 8) * 2 - 1, torch.randn(n), torch.randn(n, 20), torch.zeros(n)
-    )
 
 
 def test_cl_sac_update_with_same_state_negatives_and_bc_regulariser():
@@ -28,7 +22,7 @@ def test_cl_sac_update_with_same_state_negatives_and_bc_regulariser():
     }
     agent = CLSAC(config_object(resolve_config("cl-sac", "fast", overrides)), 20, 8, torch.device("cpu"))
     before = [p.clone() for p in agent.head.parameters()]
-    metrics = agent.update(_batch(), _batch())
+    metrics = agent.update(random_batch(), random_batch())
     assert {"losses/cl_loss", "diag/cl_accuracy", "losses/bc_reg_loss", "diag/q_scale"} <= set(metrics)
     assert any(not torch.equal(a, b) for a, b in zip(before, agent.head.parameters(), strict=True))
 
@@ -39,7 +33,7 @@ def test_critic_warmup_leaves_actor_and_alpha_untouched():
     )
     actor = [p.clone() for p in agent.actor.parameters()]
     alpha = agent.log_alpha.detach().clone()
-    metrics = agent.update(_batch(), _batch(), update_actor=False)
+    metrics = agent.update(random_batch(), random_batch(), update_actor=False)
     assert "losses/actor_loss" not in metrics
     assert all(torch.equal(a, b) for a, b in zip(actor, agent.actor.parameters(), strict=True))
     assert torch.equal(alpha, agent.log_alpha.detach())
@@ -48,8 +42,8 @@ def test_critic_warmup_leaves_actor_and_alpha_untouched():
 def test_checkpoint_round_trips_modules_and_optimisers(tmp_path: pathlib.Path):
     cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "prior_reg_weight": 1.0}))
     agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
-    agent.update(_batch(), _batch())
-    agent.update(_batch(), _batch())  # the fast preset's policy_delay 2: the second one moves the actor
+    agent.update(random_batch(), random_batch())
+    agent.update(random_batch(), random_batch())  # the fast preset's policy_delay 2: the second one moves the actor
     checkpoint.save(tmp_path, 7, {"agent": agent.state_dict(), "note": [1, "x", None]})
     step, state = checkpoint.load_latest(tmp_path)
     fresh = CLSAC(cfg, 20, 8, torch.device("cpu"))
@@ -89,8 +83,8 @@ def test_policy_delay_updates_the_actor_every_nth_critic_update():
         8,
         torch.device("cpu"),
     )
-    assert "losses/actor_loss" not in agent.update(_batch(), _batch())
-    assert "losses/actor_loss" in agent.update(_batch(), _batch())
+    assert "losses/actor_loss" not in agent.update(random_batch(), random_batch())
+    assert "losses/actor_loss" in agent.update(random_batch(), random_batch())
 
 
 def test_actor_lr_fraction_scales_only_the_actor_group():
@@ -123,7 +117,7 @@ def test_q_weight_ramps_over_the_first_actor_updates_and_survives_a_checkpoint()
     weights = []
     for _ in range(6):
         weights.append(agent._q_weight())
-        agent.update(_batch(), _batch())
+        agent.update(random_batch(), random_batch())
     assert weights == pytest.approx([0.25, 0.5, 0.75, 1.0, 1.0, 1.0])
     resumed = CLSAC(cfg, 20, 8, torch.device("cpu"))
     resumed.load_state_dict(agent.state_dict())
@@ -134,7 +128,7 @@ def test_prior_shift_diagnostics_are_zero_at_the_prior_and_signed_after_a_move()
     cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "cl_hidden_sizes": [16]}))
     agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
     agent.freeze_prior()
-    demos = _batch(64)
+    demos = random_batch(64)
     at_prior = agent.diagnostics(demos)
     assert at_prior["diag/prior_bias"] == 0.0 and {f"shift/a{i}" for i in range(8)} <= set(at_prior)
     with torch.no_grad():
@@ -151,7 +145,7 @@ def test_prior_ema_tau_moves_the_prior_toward_the_actor_only_when_set():
         agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
         agent.freeze_prior()
         for _ in range(3):
-            agent.update(_batch(), _batch())
+            agent.update(random_batch(), random_batch())
         return sum((a - p).abs().sum().item() for a, p in
                    zip(agent.actor.parameters(), agent.prior.parameters(), strict=True))
 
@@ -189,7 +183,7 @@ def test_cl_detach_std_keeps_the_contrastive_gradient_off_the_noise_scale():
             "bc_reg_weight": 0.0, "cl_detach_std": detach}))
         agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
         agent.actor.reset_log_std(-3.0)  # inside the fast clamp [-20, -1.5]
-        loss, _ = agent.auxiliary_loss(_batch(32))
+        loss, _ = agent.auxiliary_loss(random_batch(32))
         loss.backward()
         last = agent.actor.net[-1]
         return last.bias.grad[8:].abs().sum().item(), last.bias.grad[:8].abs().sum().item()

@@ -2,8 +2,8 @@
 frozen BC policy that every state shares, and leaves per-state departures to the MSE anchor."""
 
 import torch
+from learn_helpers import random_batch
 
-from tests.learn.test_learn_agents import _batch
 from worker.learn.cl_sac import CLSAC
 from worker.learn.config import config_object, resolve_config
 
@@ -42,7 +42,7 @@ def test_shift_anchor_pulls_a_shared_shift_back_and_is_logged():
     before = shared_shift()
     batch_metrics = {}
     for _ in range(30):
-        batch_metrics = agent.update(_batch(256), _batch(64))
+        batch_metrics = agent.update(random_batch(256), random_batch(64))
     assert before < -0.1
     assert abs(shared_shift()) < 0.5 * abs(before)
     assert "losses/shift_reg_loss" in batch_metrics and "losses/prior_reg_loss" not in batch_metrics
