@@ -40,14 +40,22 @@ def info_nce(
     positives: torch.Tensor,
     temperature: float,
     extra_negatives: torch.Tensor | None = None,
+    batch_negatives: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """InfoNCE with cosine similarity: row j's positive is positives[j], the other rows are negatives.
 
     ``extra_negatives`` (M, B, d) adds M more negatives per row (row j sees extra_negatives[:, j]).
+    ``batch_negatives`` (B, d), if given, stands in for ``positives`` off the diagonal: row j's negatives
+    are batch_negatives[k], k != j (the same embeddings, computed without the gradient to the actor).
     Returns the loss (mean over rows) and the top-1 accuracy of picking the positive.
     """
-    anchors = F.normalize(anchors, dim=-1)
-    logits = anchors @ F.normalize(positives, dim=-1).T / temperature
+    anchors, positives = F.normalize(anchors, dim=-1), F.normalize(positives, dim=-1)
+    if batch_negatives is None:
+        logits = anchors @ positives.T / temperature
+    else:
+        logits = anchors @ F.normalize(batch_negatives, dim=-1).T
+        diagonal = (anchors * positives).sum(-1)
+        logits = (logits - torch.diag(logits.diagonal()) + torch.diag(diagonal)) / temperature
     if extra_negatives is not None:
         extra = torch.einsum("bd,mbd->bm", anchors, F.normalize(extra_negatives, dim=-1)) / temperature
         logits = torch.cat([logits, extra], dim=1)
@@ -89,6 +97,7 @@ class CLSAC(SAC):
             self.head(expert.obs, expert_pi),
             self.cfg.cl_temperature,
             self._same_state_negatives(expert),
+            None if self.cfg.cl_actor_negatives else self.head(expert.obs, expert_pi.detach()),
         )
         metrics.update({"losses/cl_loss": cl_loss.detach(), "diag/cl_accuracy": accuracy})
         term = self.cfg.cl_weight * cl_loss

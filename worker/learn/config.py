@@ -213,6 +213,11 @@ class CLSACConfig(BCSACConfig):
     """Let L_CL's gradient reach the policy's mean but not its standard deviation (False = the paper:
     both). A noisy sample embeds further from the expert's, so the paper's form also lowers the noise:
     every CL-SAC run ended at log-std -5.1 to -5.6 against BC+SAC's -3.1 to -3.7 (docs/results.md, D13)."""
+    cl_actor_negatives: bool = True
+    """Let L_CL's gradient reach the actor through its embeddings where they serve as other rows'
+    negatives (True = the paper). False detaches the actor's action there, so the term pulls each action
+    toward its own expert action and never pushes it away from the expert actions of other states (the
+    head still learns from every negative); docs/results.md, D20."""
 
 
 @dataclass
