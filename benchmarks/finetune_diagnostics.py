@@ -10,6 +10,7 @@ headset streams), so every figure of the method section can be rerun on any mach
     python benchmarks/finetune_diagnostics.py shortcut --task bottle              # D7: InfoNCE shortcut
     python benchmarks/finetune_diagnostics.py bias --task ball --seeds 42,215,97 \\
         --offset a2=-0.03 --offset a0=-0.015,a2=-0.03                              # D19: a shift every state shares
+    python benchmarks/finetune_diagnostics.py push --task ball --seed 42           # D20: InfoNCE's push on the actor
     python benchmarks/finetune_diagnostics.py run --algo cl-sac --seed 42 --steps 10000 \\
         --set '{"bc_reg_weight": 0}' --out benchmarks/results/finetune/cl-sac-nobc-42.jsonl
 
@@ -243,6 +244,44 @@ def bias(args: argparse.Namespace) -> None:
                                   "length": result["length"], "return": result["return"]}), flush=True)
 
 
+def push(args: argparse.Namespace) -> None:
+    """D20: InfoNCE's gradient on the actor's actions, split into the pull toward each row's own expert action
+    and the push away from the other rows' (the actor's embeddings as their negatives), after BC and
+    ``--updates`` joint updates of actor and head with lambda ~ 0 (anchors and InfoNCE only)."""
+    from worker.learn.cl_sac import CLSAC, info_nce
+
+    demos = expert_demos(args.task, args.demos)
+    buf = demo_buffer(demos, Normaliser(), 0.01, torch.device("cpu"), 0.98)
+    torch.manual_seed(args.seed)
+    cfg = config_object(resolve_config("cl-sac", "fast", {"q_weight_warmup_updates": 10**9}))
+    agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
+    pretrain(agent.actor, buf, args.bc_updates, cfg.bc_lr, cfg.batch_size)
+    agent.actor.reset_log_std(cfg.init_log_std)
+    agent.freeze_prior()
+    for _ in range(args.updates * cfg.policy_delay):
+        agent.update(buf.sample(cfg.batch_size), buf.sample_unique(cfg.expert_batch_size))
+    pulls, pushes = [], []
+    for _ in range(args.batches):
+        expert = buf.sample_unique(cfg.expert_batch_size)
+        actions = agent._contrastive_sample(expert.obs).detach().requires_grad_(True)
+        anchors, extra = agent.head(expert.obs, expert.actions), agent._same_state_negatives(expert)
+        grads = []
+        for negatives in (None, agent.head(expert.obs, actions.detach())):
+            loss, _ = info_nce(anchors, agent.head(expert.obs, actions), cfg.cl_temperature, extra, negatives)
+            grads.append(torch.autograd.grad(cfg.cl_weight * loss, actions)[0])
+        pulls.append(grads[1])
+        pushes.append(grads[0] - grads[1])
+    pull, push_ = torch.stack(pulls), torch.stack(pushes)  # (batches, B, 8); the loss is a batch mean
+    print(json.dumps({
+        "task": args.task, "seed": args.seed, "updates": args.updates,
+        "pull_per_state": round(float(pull.norm(dim=-1).mean()), 5),
+        "push_per_state": round(float(push_.norm(dim=-1).mean()), 5),
+        "pull_shared": round(float(pull.sum(1).norm(dim=-1).mean()), 4),
+        "push_shared": round(float(push_.sum(1).norm(dim=-1).mean()), 4),
+        "push_moves_actions": [round(float(v), 4) for v in -push_.sum(1).mean(0)],
+    }), flush=True)
+
+
 class _JsonlHooks:
     def __init__(self, out: pathlib.Path):
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -294,7 +333,7 @@ def run(args: argparse.Namespace) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "bias", "run"):
+    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "bias", "push", "run"):
         p = sub.add_parser(name)
         p.add_argument("--task", default="bottle")
         p.add_argument("--demos", type=int, default=15)
@@ -305,6 +344,8 @@ def main() -> None:
     sub.choices["bc-stability"].add_argument("--checkpoints", default="500,1000,2000,3000")
     sub.choices["shortcut"].add_argument("--updates", type=int, default=1000)
     sub.choices["bias"].add_argument("--seeds", default="42,215,97")
+    sub.choices["push"].add_argument("--updates", type=int, default=1000, help="actor updates before measuring")
+    sub.choices["push"].add_argument("--batches", type=int, default=20, help="expert batches to average over")
     sub.choices["bias"].add_argument("--offset", action="append", default=[],
                                      help="a constant action offset, e.g. a0=-0.015,a2=-0.03 (repeatable)")
     sub.choices["bias"].add_argument("--noise", type=float, default=0.05,
@@ -321,7 +362,7 @@ def main() -> None:
     p.add_argument("--out", required=True)
     args = parser.parse_args()
     commands = {"reward-audit": reward_audit, "escape": escape, "bc-stability": bc_stability, "shortcut": shortcut,
-                "bias": bias, "run": run}
+                "bias": bias, "push": push, "run": run}
     commands[args.command](args)
 
 
