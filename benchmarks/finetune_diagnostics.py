@@ -272,6 +272,9 @@ def push(args: argparse.Namespace) -> None:
         pulls.append(grads[1])
         pushes.append(grads[0] - grads[1])
     pull, push_ = torch.stack(pulls), torch.stack(pushes)  # (batches, B, 8); the loss is a batch mean
+    with torch.no_grad():  # the shared shift the updates left (shift/a* of a run)
+        states = buf.sample_unique(4 * cfg.expert_batch_size).obs
+        shift = (agent.actor.deterministic(states) - agent.prior.deterministic(states)).mean(0)
     print(json.dumps({
         "task": args.task, "seed": args.seed, "updates": args.updates,
         "pull_per_state": round(float(pull.norm(dim=-1).mean()), 5),
@@ -279,6 +282,7 @@ def push(args: argparse.Namespace) -> None:
         "pull_shared": round(float(pull.sum(1).norm(dim=-1).mean()), 4),
         "push_shared": round(float(push_.sum(1).norm(dim=-1).mean()), 4),
         "push_moves_actions": [round(float(v), 4) for v in -push_.sum(1).mean(0)],
+        "policy_shift": [round(float(v), 4) for v in shift],
     }), flush=True)
 
 
