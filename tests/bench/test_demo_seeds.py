@@ -79,3 +79,24 @@ def test_a_gateway_that_dies_at_start_is_a_clear_error(monkeypatch: pytest.Monke
     monkeypatch.setattr(rp, "_spawn", lambda args, log: subprocess.Popen([sys.executable, "-c", "raise SystemExit(3)"]))
     with pytest.raises(RuntimeError, match="exited with status 3 before it listened"):
         rp.start_gateway(tmp_path / "gw.log")
+
+
+def test_a_second_recorder_of_the_same_dataset_waits_for_the_first(dexlab_env: dict[str, str]):
+    import threading
+
+    from worker.bench.reproduce import recording_lock
+
+    entered = threading.Event()
+
+    def second() -> None:
+        with recording_lock("repro-spread-ball-r3"):
+            entered.set()
+
+    with recording_lock("repro-spread-ball-r3"):
+        thread = threading.Thread(target=second)
+        thread.start()
+        assert not entered.wait(0.3)  # held: the second recorder cannot check the dataset yet
+        with recording_lock("repro-spread-drill-r4"):  # another dataset is not held up
+            pass
+    thread.join(5)
+    assert entered.is_set()

@@ -8,13 +8,16 @@ its summary is written to the job's committed result file (`worker.bench.results
 
 from __future__ import annotations
 
+import fcntl
 import os
+import re
 import signal
 import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -57,6 +60,20 @@ def demo_seed(recorded: int) -> int:
     return seed
 
 
+@contextmanager
+def recording_lock(dataset: str) -> Iterator[None]:
+    """Hold `dataset`'s recording lock (a file lock under the data dir): two reproduce processes on one machine
+    that need the same dataset record it once, the second waiting and then finding the demos there."""
+    path = get_settings().data_dir / "locks" / f"record-{re.sub(r'[^A-Za-z0-9._-]', '_', dataset)}.lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,
                  say: Callable[[str], None]) -> dict[str, dict[str, int]]:
     """Make sure each dataset `jobs` learn from holds enough successful gateway-recorded demos; returns counts."""
@@ -69,21 +86,22 @@ def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,
     stats: dict[str, dict[str, int]] = {}
     try:
         for name, (task, count) in needed.items():
-            have, recorded = usable_demos(name), 0
-            while have < count:
-                if gateway is None:
-                    with session_scope() as session:
-                        token = create_token(session, scope=Scope.write, name="bench-reproduce")[1]
-                    gateway, url = start_gateway(log_dir / "gateway.log")
-                batch = count - have + (0 if opts.spread else 2)  # a spread batch is one grid: no spares
-                say(f"recording {batch} demos of {task} through the gateway into {name!r}")
-                subprocess.run([*DEXLAB, "sim-headset", "--task", task, "--dataset", name, "--episodes",
-                                str(batch), "--rate", str(opts.headset_rate), "--fast", "--url", url,
-                                "--token", str(token),
-                                "--seed", str(demo_seed(recorded)), *(["--spread"] if opts.spread else [])],
-                               check=True)
-                recorded += batch
-                have = usable_demos(name)
+            with recording_lock(name):
+                have, recorded = usable_demos(name), 0
+                while have < count:
+                    if gateway is None:
+                        with session_scope() as session:
+                            token = create_token(session, scope=Scope.write, name="bench-reproduce")[1]
+                        gateway, url = start_gateway(log_dir / "gateway.log")
+                    batch = count - have + (0 if opts.spread else 2)  # a spread batch is one grid: no spares
+                    say(f"recording {batch} demos of {task} through the gateway into {name!r}")
+                    subprocess.run([*DEXLAB, "sim-headset", "--task", task, "--dataset", name, "--episodes",
+                                    str(batch), "--rate", str(opts.headset_rate), "--fast", "--url", url,
+                                    "--token", str(token),
+                                    "--seed", str(demo_seed(recorded)), *(["--spread"] if opts.spread else [])],
+                                   check=True)
+                    recorded += batch
+                    have = usable_demos(name)
             stats[task] = {"usable": have, "recorded_now": recorded}
     finally:
         if gateway is not None:
