@@ -66,12 +66,9 @@ def recording_lock(dataset: str) -> Iterator[None]:
     that need the same dataset record it once, the second waiting and then finding the demos there."""
     path = get_settings().data_dir / "locks" / f"record-{re.sub(r'[^A-Za-z0-9._-]', '_', dataset)}.lock"
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w") as handle:
+    with path.open("w") as handle:  # closing the file releases the lock
         fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
+        yield
 
 
 def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,

@@ -54,8 +54,7 @@ def info_nce(
         logits = anchors @ positives.T / temperature
     else:
         logits = anchors @ F.normalize(batch_negatives, dim=-1).T
-        diagonal = (anchors * positives).sum(-1)
-        logits = (logits - torch.diag(logits.diagonal()) + torch.diag(diagonal)) / temperature
+        logits = (logits + torch.diag((anchors * positives).sum(-1) - logits.diagonal())) / temperature
     if extra_negatives is not None:
         extra = torch.einsum("bd,mbd->bm", anchors, F.normalize(extra_negatives, dim=-1)) / temperature
         logits = torch.cat([logits, extra], dim=1)
