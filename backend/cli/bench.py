@@ -1,4 +1,4 @@
-"""`dexlab bench reproduce | report`: the paper's comparison, one committed file per run, then docs/results.md."""
+"""`dexlab bench reproduce | promote | report`: the paper's comparison, one file per run, then docs/results.md."""
 
 from __future__ import annotations
 
@@ -153,6 +153,37 @@ def _command(tasks: str, algorithms: str, seeds: str, demos: int, ablation: str,
     if not spread:
         args.append("--no-spread")
     return "dexlab bench reproduce " + shlex.join(args)
+
+
+@bench_app.command("promote")
+def promote(
+    variant: str = typer.Argument(..., help="Variant label whose files become the preset's, e.g. negdetach."),
+    algorithm: str = typer.Option(..., "--algorithm", help="The variant's algorithm, e.g. cl-sac."),
+    keep_old_as: str = typer.Option("", "--keep-old-as",
+                                    help="Variant label for the preset's old files (kept with the overrides "
+                                         "that reproduce them); needed when such files exist."),
+    tasks: str = typer.Option("", "--tasks", help="Only these tasks (default: every task)."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="Check and list the renames, change nothing."),
+    results: Path = typer.Option(Path("benchmarks/results"), "--results", help=RESULTS_HELP),
+) -> None:
+    """Rename a variant's result files to the preset's, after the preset adopted the variant's values.
+
+    Refuses, changing nothing, unless every file is exactly what `dexlab bench reproduce` now runs for the
+    preset. Run `dexlab bench report` afterwards.
+    """
+    from worker.bench.promote import apply_promotion, plan_promotions
+
+    label = keep_old_as or None
+    try:
+        promotions = plan_promotions(results, algorithm, variant, label, _names(tasks) or None)
+    except ValueError as exc:
+        typer.secho(f"error: {exc}", err=True, fg="red")
+        raise typer.Exit(2) from None
+    for p in promotions:
+        kept = f" (old file kept as {p.kept_as}, overrides {json.dumps(p.kept_overrides)})" if p.kept_as else ""
+        typer.echo(f"{'would promote' if dry_run else 'promoted'} {p.variant_file} -> {p.preset_file}{kept}")
+        if not dry_run:
+            apply_promotion(p, results, label)
 
 
 @bench_app.command("report")

@@ -115,15 +115,15 @@ def plan_jobs(opts: ReproduceOptions) -> list[Job]:
     for task in opts.tasks:
         entries = [(algo, None) for algo in opts.algorithms] + [(v.algorithm, v) for v in opts.variants]
         for algo, variant in entries:
-            jobs += [_job(opts, task, algo, variant, seed, opts.demos, "comparison") for seed in opts.seeds]
+            jobs += [plan_job(opts, task, algo, variant, seed, opts.demos, "comparison") for seed in opts.seeds]
         if "bc" in opts.algorithms:
             for n in opts.ablation:
                 if n != opts.demos:
-                    jobs += [_job(opts, task, "bc", None, seed, n, "ablation") for seed in opts.seeds]
+                    jobs += [plan_job(opts, task, "bc", None, seed, n, "ablation") for seed in opts.seeds]
     return jobs
 
 
-def _job(opts: ReproduceOptions, task: str, algo: str, variant: Variant | None, seed: int, n: int,
+def plan_job(opts: ReproduceOptions, task: str, algo: str, variant: Variant | None, seed: int, n: int,
          role: str) -> Job:
     uses_demos = algo in DEMO_ALGORITHMS
     label = f"{algo}-{variant.label}" if variant else algo
