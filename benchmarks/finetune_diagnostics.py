@@ -11,6 +11,7 @@ headset streams), so every figure of the method section can be rerun on any mach
     python benchmarks/finetune_diagnostics.py bias --task ball --seeds 42,215,97 \\
         --offset a2=-0.03 --offset a0=-0.015,a2=-0.03                              # D19: a shift every state shares
     python benchmarks/finetune_diagnostics.py push --task ball --seed 42           # D20: InfoNCE's push on the actor
+    python benchmarks/finetune_diagnostics.py slope --task ball --seed 42          # D21: the critic's action slope
     python benchmarks/finetune_diagnostics.py run --algo cl-sac --seed 42 --steps 10000 \\
         --set '{"bc_reg_weight": 0}' --out benchmarks/results/finetune/cl-sac-nobc-42.jsonl
 
@@ -286,6 +287,48 @@ def push(args: argparse.Namespace) -> None:
     }), flush=True)
 
 
+def slope(args: argparse.Namespace) -> None:
+    """D21: the critic's action gradient on the demo states before the actor's first update, against the
+    across-state correlation of the demos' actions with their returns. BC, ``--rollout-steps`` of the noisy
+    BC policy into a replay buffer, then ``--critic-updates`` critic-only updates on 50/50 replay and demo
+    batches (the preset's warm-up and burst), as a BC+SAC run does before its actor moves."""
+    import worker.sim
+    from worker.learn.buffers import ReplayBuffer, concat
+    from worker.learn.sac import SAC
+
+    demos = expert_demos(args.task, args.demos)
+    cfg = config_object(resolve_config("bc-sac", "fast"))
+    buf = demo_buffer(demos, Normaliser(), cfg.reward_scale, torch.device("cpu"), cfg.gamma)
+    torch.manual_seed(args.seed)
+    agent = SAC(cfg, 20, 8, torch.device("cpu"))
+    pretrain(agent.actor, buf, args.bc_updates, cfg.bc_lr, cfg.batch_size)
+    agent.actor.reset_log_std(cfg.init_log_std)
+    agent.freeze_prior()
+    replay, env = ReplayBuffer(args.rollout_steps, 20, 8), worker.sim.make_env(args.task)
+    obs, _ = env.reset(seed=args.seed)
+    for _ in range(args.rollout_steps):
+        with torch.no_grad():
+            action = agent.act(torch.as_tensor(obs).unsqueeze(0))[0].numpy()
+        next_obs, reward, terminated, truncated, _ = env.step(action)
+        replay.add(obs, action, reward * cfg.reward_scale, next_obs, terminated)
+        obs = env.reset()[0] if terminated or truncated else next_obs
+    half = cfg.batch_size // 2
+    for _ in range(args.critic_updates):
+        agent.update(concat(replay.sample(half), buf.sample(half)), None, update_actor=False)
+    states, expert_actions, returns = buf.obs[: len(buf)], buf.actions[: len(buf)], buf.floors[: len(buf)]
+    actions = agent.actor.deterministic(states).detach().requires_grad_(True)
+    q = agent.critic(states, actions).min(0).values
+    grad = torch.autograd.grad(q.sum() / q.abs().mean().detach(), actions)[0]  # the actor's Q term (q_norm)
+    centred = expert_actions - expert_actions.mean(0)
+    across = (centred * (returns - returns.mean()).unsqueeze(1)).mean(0) / centred.pow(2).mean(0)
+    print(json.dumps({
+        "task": args.task, "seed": args.seed, "critic_updates": args.critic_updates,
+        "q_slope_shared": [round(float(v), 3) for v in grad.mean(0)],
+        "q_slope_negative_share": [round(float(v), 2) for v in (grad < 0).float().mean(0)],
+        "return_vs_action_across_states": [round(float(v), 3) for v in across],
+    }), flush=True)
+
+
 class _JsonlHooks:
     def __init__(self, out: pathlib.Path):
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -337,7 +380,7 @@ def run(args: argparse.Namespace) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "bias", "push", "run"):
+    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "bias", "push", "slope", "run"):
         p = sub.add_parser(name)
         p.add_argument("--task", default="bottle")
         p.add_argument("--demos", type=int, default=15)
@@ -350,6 +393,8 @@ def main() -> None:
     sub.choices["bias"].add_argument("--seeds", default="42,215,97")
     sub.choices["push"].add_argument("--updates", type=int, default=1000, help="actor updates before measuring")
     sub.choices["push"].add_argument("--batches", type=int, default=20, help="expert batches to average over")
+    sub.choices["slope"].add_argument("--rollout-steps", type=int, default=3000, help="noisy BC steps into replay")
+    sub.choices["slope"].add_argument("--critic-updates", type=int, default=12_000, help="warm-up plus burst")
     sub.choices["bias"].add_argument("--offset", action="append", default=[],
                                      help="a constant action offset, e.g. a0=-0.015,a2=-0.03 (repeatable)")
     sub.choices["bias"].add_argument("--noise", type=float, default=0.05,
@@ -366,7 +411,8 @@ def main() -> None:
     p.add_argument("--out", required=True)
     args = parser.parse_args()
     commands = {"reward-audit": reward_audit, "escape": escape, "bc-stability": bc_stability, "shortcut": shortcut,
-                "bias": bias, "push": push, "run": run}
+                "bias": bias, "push": push, "slope": slope,
+                "run": run}
     commands[args.command](args)
 
 
