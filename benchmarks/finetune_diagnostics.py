@@ -46,15 +46,20 @@ EVAL_SEED = 1_000_000
 TERMS = ("dist", "smooth", "succ", "pose")
 
 
-def expert_demos(task: str, n: int) -> Demonstrations:
-    """The first ``n`` successful scripted-expert episodes from seed 0 on."""
+def expert_episodes(task: str, n: int) -> list[tuple[int, dict[str, np.ndarray]]]:
+    """(reset seed, storage arrays) of the first ``n`` successful scripted-expert episodes from seed 0 on."""
     episodes, seed = [], 0
     while len(episodes) < n:
         arrays, ok = rollout_expert(task, seed)
-        seed += 1
         if ok:
-            episodes.append(arrays)
-    return Demonstrations.from_episode_arrays(episodes)
+            episodes.append((seed, arrays))
+        seed += 1
+    return episodes
+
+
+def expert_demos(task: str, n: int) -> Demonstrations:
+    """The first ``n`` successful scripted-expert episodes from seed 0 on, as demonstrations."""
+    return Demonstrations.from_episode_arrays([arrays for _, arrays in expert_episodes(task, n)])
 
 
 def cloned_actor(demos: Demonstrations, updates: int, seed: int) -> SquashedGaussianActor:
@@ -296,7 +301,8 @@ def slope(args: argparse.Namespace) -> None:
     from worker.learn.buffers import ReplayBuffer, concat
     from worker.learn.sac import SAC
 
-    demos = expert_demos(args.task, args.demos)
+    episodes = expert_episodes(args.task, args.demos)
+    demos = Demonstrations.from_episode_arrays([arrays for _, arrays in episodes])
     cfg = config_object(resolve_config("bc-sac", "fast"))
     buf = demo_buffer(demos, Normaliser(), cfg.reward_scale, torch.device("cpu"), cfg.gamma)
     torch.manual_seed(args.seed)
@@ -326,7 +332,47 @@ def slope(args: argparse.Namespace) -> None:
         "q_slope_shared": [round(float(v), 3) for v in grad.mean(0)],
         "q_slope_negative_share": [round(float(v), 2) for v in (grad < 0).float().mean(0)],
         "return_vs_action_across_states": [round(float(v), 3) for v in across],
+        **_true_slope(env, episodes, agent, cfg, args.fd_steps, args.fd_delta),
     }), flush=True)
+
+
+def _true_slope(env, episodes: list, agent, cfg, steps: list[int], delta: float) -> dict:  # noqa: ANN001
+    """The BC policy's action-value slope by finite differences, at demo states: replay a demonstration to
+    step t, take the BC action +/- ``delta`` on one dimension, follow the deterministic BC actor to the end
+    (the simulation is deterministic), and compare the scaled discounted returns; the critic's slope at the
+    same states beside it (both normalised by the critic's mean |Q| there)."""
+    def value(seed: int, prefix: np.ndarray, offset: np.ndarray) -> float:
+        obs, _ = env.reset(seed=seed)
+        for action in prefix:
+            obs = env.step(action)[0]
+        total, discount, done, first = 0.0, 1.0, False, True
+        while not done:
+            with torch.no_grad():
+                action = agent.prior.deterministic(torch.as_tensor(obs).unsqueeze(0))[0].numpy()
+            action = np.clip(action + offset, -1, 1) if first else action
+            obs, reward, terminated, truncated, _ = env.step(action.astype(np.float32))
+            total, discount, first = total + discount * reward * cfg.reward_scale, discount * cfg.gamma, False
+            done = terminated or truncated
+        return total
+
+    true, critic = [], []
+    for seed, arrays in episodes:
+        for t in (t for t in steps if t < len(arrays["action"])):
+            state = torch.as_tensor(arrays["observation.state"][t]).unsqueeze(0)
+            row = []
+            for j in range(8):
+                step = np.zeros(8, dtype=np.float32)
+                step[j] = delta
+                row.append((value(seed, arrays["action"][:t], step) - value(seed, arrays["action"][:t], -step))
+                           / (2 * delta))
+            true.append(row)
+            action = agent.prior.deterministic(state).detach().requires_grad_(True)
+            q = agent.critic(state, action).min(0).values
+            critic.append(torch.autograd.grad(q.sum(), action)[0][0].numpy())
+    true_a, critic_a = np.asarray(true), np.asarray(critic)
+    return {"fd_states": len(true), "fd_true_slope_mean": [round(float(v), 3) for v in true_a.mean(0)],
+            "fd_critic_slope_mean": [round(float(v), 3) for v in critic_a.mean(0)],
+            "fd_sign_agreement": [round(float(v), 2) for v in (np.sign(true_a) == np.sign(critic_a)).mean(0)]}
 
 
 class _JsonlHooks:
@@ -395,6 +441,9 @@ def main() -> None:
     sub.choices["push"].add_argument("--batches", type=int, default=20, help="expert batches to average over")
     sub.choices["slope"].add_argument("--rollout-steps", type=int, default=3000, help="noisy BC steps into replay")
     sub.choices["slope"].add_argument("--critic-updates", type=int, default=12_000, help="warm-up plus burst")
+    sub.choices["slope"].add_argument("--fd-steps", type=lambda text: [int(x) for x in text.split(",")],
+                                      default=[10, 30, 50], help="demo steps t where the true slope is measured")
+    sub.choices["slope"].add_argument("--fd-delta", type=float, default=0.02, help="finite-difference step")
     sub.choices["bias"].add_argument("--offset", action="append", default=[],
                                      help="a constant action offset, e.g. a0=-0.015,a2=-0.03 (repeatable)")
     sub.choices["bias"].add_argument("--noise", type=float, default=0.05,
