@@ -217,7 +217,7 @@ class CLSACConfig(BCSACConfig):
     """Let L_CL's gradient reach the actor through its embeddings where they serve as other rows'
     negatives (True = the paper). False detaches the actor's action there, so the term pulls each action
     toward its own expert action and never pushes it away from the expert actions of other states (the
-    head still learns from every negative); docs/results.md, D20."""
+    head still learns from every negative); docs/results.md, D20. False in the `fast` preset."""
 
 
 @dataclass
@@ -381,8 +381,12 @@ _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "bc-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE},
     # same-state negatives make the InfoNCE term action-sensitive (the paper's form is state-only), and
     # its gradient stops at the policy's mean: on the sampled action it also drove the exploration noise
-    # down to log-std -5.1..-5.6 (BC+SAC: -3.1..-3.7); detached, -3.8 (ball seed 215: 16 -> 40 %, D13)
-    "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8, "cl_detach_std": True},
+    # down to log-std -5.1..-5.6 (BC+SAC: -3.1..-3.7); detached, -3.8 (ball seed 215: 16 -> 40 %, D13).
+    # The actor's embeddings are not other rows' negatives: as negatives they pushed every action away from
+    # the expert actions of the other states in the batch (60 % of the pull per state); without the push the
+    # ball's finals rose by 10 points on average over five seeds (72 -> 82 %), bottle and drill unchanged (D20)
+    "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8, "cl_detach_std": True,
+               "cl_actor_negatives": False},
     # AWAC: with advantages divided by mean|Q| (normalize_adv), lambda 1 leaves every weight at ~1.02, so
     # the actor clones its own failed replay as much as the demos (10-24 % on the bottle); lambda 0.02
     # makes the weights tell good actions from bad (44 %), and its noise is capped as for BC+SAC. Its
