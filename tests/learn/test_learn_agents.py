@@ -192,3 +192,19 @@ def test_cl_detach_std_keeps_the_contrastive_gradient_off_the_noise_scale():
     assert std_grad > 0 and mean_grad > 0  # the paper's form moves both
     std_grad, mean_grad = log_std_grad(detach=True)
     assert std_grad == 0 and mean_grad > 0
+
+
+def test_q_slope_diagnostic_is_the_critics_mean_action_gradient_and_touches_no_parameter():
+    cfg = config_object(resolve_config("bc-sac", "fast", {"hidden_sizes": [16]}))
+    agent = SAC(cfg, 20, 8, torch.device("cpu"))
+    demos = random_batch(64)
+    slopes = agent.diagnostics(demos)
+    with torch.no_grad():
+        det = agent.actor.deterministic(demos.obs)
+        scale = agent.critic(demos.obs, demos.actions).min(0).values.abs().mean()
+        step = torch.zeros(8)
+        step[3] = 1e-3
+        up = agent.critic(demos.obs, det + step).min(0).values.mean()
+        down = agent.critic(demos.obs, det - step).min(0).values.mean()
+    assert slopes["q_slope/a3"] == pytest.approx(float((up - down) / 2e-3 / scale), rel=0.05, abs=1e-4)
+    assert all(p.grad is None for p in agent.critic.parameters())

@@ -206,6 +206,8 @@ class SAC:
         ``prior_bias``: the largest |mean signed shift| of one action dimension from the frozen BC policy
         (``shift/a<i>`` per dimension). The arm's actions are joint increments, so a small shift that
         every state shares adds up over an episode where an MSE of the same size would not.
+        ``q_slope/a<i>``: the critic's mean dQ/da at the policy's mean action over mean|Q|, where the SAC term
+        pulls every state's action; the shift follows its sign, right or wrong (D21).
         """
         _, log_std = self.actor(demos.obs)
         action, log_prob, det = self.actor.sample(demos.obs)
@@ -222,7 +224,16 @@ class SAC:
             "diag/policy_entropy": float(-log_prob.mean()),
             "diag/action_saturation": float((det.abs() > 0.99).float().mean()),
             **self._prior_shift(demos.obs, det),
+            **self._q_slope(demos.obs, det, scale),
         }
+
+    def _q_slope(self, obs: torch.Tensor, det: torch.Tensor, scale: torch.Tensor) -> dict[str, float]:
+        """The critic's mean dQ/da per action dimension at ``det``, over ``scale`` (gradients reach no parameter)."""
+        with torch.enable_grad():
+            action = det.detach().requires_grad_(True)
+            q = self.critic(obs, action, detach_params=True).min(0).values
+            (grad,) = torch.autograd.grad(q.sum(), action)
+        return {f"q_slope/a{i}": float(v) for i, v in enumerate(grad.mean(0) / scale)}
 
     def _prior_shift(self, obs: torch.Tensor, det: torch.Tensor) -> dict[str, float]:
         """Mean signed shift of each action dimension from the frozen BC policy (empty without a prior)."""
