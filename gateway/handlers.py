@@ -120,9 +120,11 @@ def _poses_plainly_valid(rows: np.ndarray) -> bool:
     """True when every (n, 8) row passes `_check_pose` whatever its flags (one product, one comparison).
 
     |p|^2 + r^2 <= MAX_POSITION_M^2 implies every coordinate and the radius within the bound. NaN fails
-    every comparison and inf the bounds: any doubt goes to the exact check.
+    every comparison and inf the bounds: any doubt goes to the exact check. An inf times one of the product's
+    zeros is NaN, which numpy 2.4's matmul reports as an invalid value: expected here, so not warned.
     """
-    return bool(_all(_le((rows * rows) @ _SUMS, _BOUNDS), axis=None))
+    with np.errstate(invalid="ignore"):
+        return bool(_all(_le((rows * rows) @ _SUMS, _BOUNDS), axis=None))
 
 
 def _check_pose(rows: np.ndarray, seq: int | None, flags: np.ndarray | None = None) -> None:
