@@ -340,7 +340,7 @@ def _true_slope(env, episodes: list, agent, cfg, steps: list[int], delta: float)
     """The BC policy's action-value slope by finite differences, at demo states: replay a demonstration to
     step t, take the BC action +/- ``delta`` on one dimension, follow the deterministic BC actor to the end
     (the simulation is deterministic), and compare the scaled discounted returns; the critic's slope at the
-    same states beside it (both normalised by the critic's mean |Q| there)."""
+    same states beside it (both in units of the scaled return, not normalised)."""
     def value(seed: int, prefix: np.ndarray, offset: np.ndarray) -> float:
         obs, _ = env.reset(seed=seed)
         for action in prefix:
@@ -460,8 +460,7 @@ def main() -> None:
     p.add_argument("--out", required=True)
     args = parser.parse_args()
     commands = {"reward-audit": reward_audit, "escape": escape, "bc-stability": bc_stability, "shortcut": shortcut,
-                "bias": bias, "push": push, "slope": slope,
-                "run": run}
+                "bias": bias, "push": push, "slope": slope, "run": run}
     commands[args.command](args)
 
 

@@ -183,7 +183,7 @@ def promote(
         kept = f" (old file kept as {p.kept_as}, overrides {json.dumps(p.kept_overrides)})" if p.kept_as else ""
         typer.echo(f"{'would promote' if dry_run else 'promoted'} {p.variant_file} -> {p.preset_file}{kept}")
         if not dry_run:
-            apply_promotion(p, results, label)
+            apply_promotion(p, results)
 
 
 @bench_app.command("report")

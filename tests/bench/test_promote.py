@@ -32,7 +32,7 @@ def test_a_variant_at_the_preset_values_replaces_the_preset_file_and_the_old_one
     source = _variant_file(tmp_path, {"cl_weight": PRESET_CL_WEIGHT})
     [promotion] = plan_promotions(tmp_path, "cl-sac", "new", "old")
     assert promotion.kept_overrides == {"actor_lr": 1e-4}
-    apply_promotion(promotion, tmp_path, "old")
+    apply_promotion(promotion, tmp_path)
 
     promoted = read_result(old)
     assert (promoted.variant, promoted.variant_overrides, promoted.final.success_rate) == (None, {}, 0.9)

@@ -124,7 +124,8 @@ def plan_jobs(opts: ReproduceOptions) -> list[Job]:
 
 
 def plan_job(opts: ReproduceOptions, task: str, algo: str, variant: Variant | None, seed: int, n: int,
-         role: str) -> Job:
+             role: str) -> Job:
+    """The job of one result file: `algo` (or its `variant`) on `task` with `seed` and `n` demonstrations."""
     uses_demos = algo in DEMO_ALGORITHMS
     label = f"{algo}-{variant.label}" if variant else algo
     overrides = {**opts.overrides.get("all", {}), **opts.overrides.get(algo, {}),

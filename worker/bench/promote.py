@@ -8,14 +8,20 @@ reproduce them, so both arms of the comparison stay on the results page.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from worker.bench.plan import Job, ReproduceOptions, Variant, plan_job
-from worker.bench.results import RunSummary, canonical, load_results, matches, read_result, write_result
-from worker.learn.config import CONFIG_CLASSES
+from worker.bench.results import (
+    RunSummary,
+    canonical,
+    config_defaults,
+    load_results,
+    matches,
+    read_result,
+    write_result,
+)
 
 
 @dataclass
@@ -26,6 +32,8 @@ class Promotion:
     preset_file: Path
     kept_as: Path | None
     """Where the preset's old file goes (None: there was none)."""
+    kept_label: str | None
+    """The variant label the old file is kept under."""
     kept_overrides: dict[str, Any]
     """The overrides that reproduce the old file under its new label."""
 
@@ -39,9 +47,7 @@ def plain_job(summary: RunSummary, variant: Variant | None = None) -> Job:
 
 def resolved_config(summary: RunSummary) -> dict[str, Any]:
     """The file's config with fields added to the code since it was written filled at their defaults."""
-    cls = CONFIG_CLASSES[summary.algorithm]
-    defaults = {f.name: canonical(f.default) for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
-    return {**defaults, **canonical(summary.config)}
+    return {**config_defaults(summary.algorithm), **canonical(summary.config)}
 
 
 def differing(config: dict[str, Any], wanted: dict[str, Any]) -> dict[str, Any]:
@@ -84,16 +90,16 @@ def plan_promotions(root: Path, algorithm: str, variant: str, keep_old_as: str |
             kept = kept_job.key.path(root)
             if kept.exists():
                 raise ValueError(f"{kept} exists: choose another --keep-old-as label")
-        promotions.append(Promotion(source, target, kept, overrides))
+        promotions.append(Promotion(source, target, kept, keep_old_as if kept else None, overrides))
     return promotions
 
 
-def apply_promotion(promotion: Promotion, root: Path, keep_old_as: str | None) -> None:
+def apply_promotion(promotion: Promotion, root: Path) -> None:
     """Write the kept old file, then the promoted one over the preset's name, then drop the variant's."""
     if promotion.kept_as is not None:
         old = read_result(promotion.preset_file)
-        write_result(old.model_copy(update={"variant": keep_old_as, "variant_overrides": promotion.kept_overrides}),
-                     root)
+        write_result(old.model_copy(update={"variant": promotion.kept_label,
+                                            "variant_overrides": promotion.kept_overrides}), root)
     summary = read_result(promotion.variant_file)
     write_result(summary.model_copy(update={"variant": None, "variant_overrides": {}}), root)
     promotion.variant_file.unlink()

@@ -191,15 +191,20 @@ def matches(summary: RunSummary, config: dict[str, Any], final_episodes: int) ->
     return summary.final_episodes == final_episodes and stored == {k: v for k, v in wanted.items() if k not in added}
 
 
-def _at_defaults(algorithm: Any, fields: dict[str, Any]) -> dict[str, Any]:  # noqa: ANN401 - a JSON value
-    """The entries of `fields` at their config class's default: config fields added to the code since a
-    file was written, which leave its runs as they were (a new knob's default keeps the old behaviour)."""
+def config_defaults(algorithm: Any) -> dict[str, Any]:  # noqa: ANN401 - a JSON value
+    """The defaults of `algorithm`'s config class, as JSON gives them back (empty for an unknown algorithm)."""
     from worker.learn.config import CONFIG_CLASSES
 
     cls = CONFIG_CLASSES.get(algorithm)
     if cls is None:
         return {}
-    defaults = {f.name: canonical(f.default) for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
+    return {f.name: canonical(f.default) for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
+
+
+def _at_defaults(algorithm: Any, fields: dict[str, Any]) -> dict[str, Any]:  # noqa: ANN401 - a JSON value
+    """The entries of `fields` at their config class's default: config fields added to the code since a
+    file was written, which leave its runs as they were (a new knob's default keeps the old behaviour)."""
+    defaults = config_defaults(algorithm)
     return {k: v for k, v in fields.items() if k in defaults and defaults[k] == v}
 
 
