@@ -38,6 +38,7 @@ from worker.jobs.expert_dataset import rollout_expert  # noqa: E402
 from worker.learn.bc import pretrain  # noqa: E402
 from worker.learn.config import config_object, resolve_config  # noqa: E402
 from worker.learn.demos import Demonstrations  # noqa: E402
+from worker.learn.exploration import EpisodeOffset  # noqa: E402
 from worker.learn.loops import Normaliser, demo_buffer  # noqa: E402
 from worker.learn.nets import SquashedGaussianActor  # noqa: E402
 
@@ -300,6 +301,7 @@ def slope(args: argparse.Namespace) -> None:
     import worker.sim
     from worker.learn.buffers import ReplayBuffer, concat
     from worker.learn.sac import SAC
+    from worker.sim.env import EPISODE_STEPS
 
     episodes = expert_episodes(args.task, args.demos)
     demos = Demonstrations.from_episode_arrays([arrays for _, arrays in episodes])
@@ -311,13 +313,22 @@ def slope(args: argparse.Namespace) -> None:
     agent.actor.reset_log_std(cfg.init_log_std)
     agent.freeze_prior()
     replay, env = ReplayBuffer(args.rollout_steps, 20, 8), worker.sim.make_env(args.task)
+    offset = EpisodeOffset(args.offset_std, args.offset_steps, EPISODE_STEPS, 8, args.seed)
     obs, _ = env.reset(seed=args.seed)
+    offset.new_episode()
+    t = 0
     for _ in range(args.rollout_steps):
         with torch.no_grad():
             action = agent.act(torch.as_tensor(obs).unsqueeze(0))[0].numpy()
+        action = offset.apply(action, t) if args.offset_std else action
         next_obs, reward, terminated, truncated, _ = env.step(action)
         replay.add(obs, action, reward * cfg.reward_scale, next_obs, terminated)
-        obs = env.reset()[0] if terminated or truncated else next_obs
+        t += 1
+        if terminated or truncated:
+            obs, t = env.reset()[0], 0
+            offset.new_episode()
+        else:
+            obs = next_obs
     half = cfg.batch_size // 2
     for _ in range(args.critic_updates):
         agent.update(concat(replay.sample(half), buf.sample(half)), None, update_actor=False)
@@ -329,6 +340,7 @@ def slope(args: argparse.Namespace) -> None:
     across = (centred * (returns - returns.mean()).unsqueeze(1)).mean(0) / centred.pow(2).mean(0)
     print(json.dumps({
         "task": args.task, "seed": args.seed, "critic_updates": args.critic_updates,
+        "offset_std": args.offset_std, "offset_steps": args.offset_steps,
         "q_slope_shared": [round(float(v), 3) for v in grad.mean(0)],
         "q_slope_negative_share": [round(float(v), 2) for v in (grad < 0).float().mean(0)],
         "return_vs_action_across_states": [round(float(v), 3) for v in across],
@@ -444,6 +456,10 @@ def main() -> None:
     sub.choices["slope"].add_argument("--fd-steps", type=lambda text: [int(x) for x in text.split(",")],
                                       default=[10, 30, 50], help="demo steps t where the true slope is measured")
     sub.choices["slope"].add_argument("--fd-delta", type=float, default=0.02, help="finite-difference step")
+    sub.choices["slope"].add_argument("--offset-std", type=float, default=0.0,
+                                      help="std of a per-episode action offset in the rollouts (D23; 0 = off)")
+    sub.choices["slope"].add_argument("--offset-steps", type=int, default=0,
+                                      help="steps the offset lasts from a random start (0 = the whole episode)")
     sub.choices["bias"].add_argument("--offset", action="append", default=[],
                                      help="a constant action offset, e.g. a0=-0.015,a2=-0.03 (repeatable)")
     sub.choices["bias"].add_argument("--noise", type=float, default=0.05,

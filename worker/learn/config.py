@@ -193,6 +193,14 @@ class BCSACConfig(SACConfig):
     """Expert pairs per batch of the auxiliary actor terms (InfoNCE, BC regulariser), without replacement."""
     q_norm: Literal["mean_abs", "none"] = "mean_abs"
     """With an auxiliary term, divide the SAC actor term by mean|Q| (TD3+BC): it matters at |Q| ~ 5e4."""
+    warmup_offset_std: float = 0.0
+    """Std of a constant action offset added over a window of each training episode collected while the
+    critic warms up (from the first step to the actor's first update; needs critic_warmup_updates > 0),
+    redrawn per episode (0 = off, as in the paper). The cloned policy's per-step
+    noise never shows the critic what a shift that many steps share does, and on the ball its action slope
+    at the demo states was chance when the actor started (docs/results.md, D21, D23)."""
+    warmup_offset_steps: int = 0
+    """Length of that window in steps, from a uniformly drawn start (0 = the whole episode)."""
 
 
 @dataclass

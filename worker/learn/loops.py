@@ -17,6 +17,7 @@ from worker.learn.bc import BC, pretrain
 from worker.learn.buffers import Batch, ReplayBuffer, concat
 from worker.learn.config import CommonConfig
 from worker.learn.demos import Demonstrations
+from worker.learn.exploration import EpisodeOffset
 from worker.learn.rng import isolated_rng
 
 StopFn = Callable[[], bool]
@@ -128,8 +129,10 @@ class OffPolicyTrainer:
         norm: Normaliser,
         demos: ReplayBuffer | None,
         device: torch.device,
+        offset: EpisodeOffset | None = None,
     ):
         self.algo, self.cfg, self.agent, self.device, self.demos = algo, cfg, agent, device, demos
+        self.offset = offset
         obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
         self.replay = ReplayBuffer(
             min(cfg.buffer_size, max(cfg.total_env_steps, 1)), obs_dim, act_dim, device
@@ -175,6 +178,11 @@ class OffPolicyTrainer:
             action = self.rng.uniform(-1.0, 1.0, self.act_dim).astype(np.float32)
         else:
             action = self.agent.act(torch.as_tensor(obs, device=self.device).unsqueeze(0))[0].cpu().numpy()
+        if self.offset is not None and self.warmup_left > 0:
+            episode_step = self.stepper.episode["length"]
+            if episode_step == 0:
+                self.offset.new_episode()
+            action = self.offset.apply(action, episode_step)
         obs, next_obs, reward, terminated, truncated = self.stepper.step(action)
         self.replay.add(obs, action, reward * cfg.reward_scale, next_obs, terminated)
         if getattr(cfg, "actor_lr_decay", False) or getattr(cfg, "actor_lr_warmup_updates", 0):
@@ -239,12 +247,15 @@ class OffPolicyTrainer:
             "replay": self.replay.state_tensors(),
             "updates": self.updates,
             "warmup_left": self.warmup_left,
+            **({"offset": self.offset.state_dict()} if self.offset is not None else {}),
         }
 
     def load_state_dict(self, state: dict) -> None:
         self.agent.load_state_dict(state["agent"])
         self.replay.load_state_tensors(state["replay"])
         self.updates, self.warmup_left = int(state["updates"]), int(state["warmup_left"])
+        if self.offset is not None and "offset" in state:
+            self.offset.load_state_dict(state["offset"])
 
     def close(self) -> None:
         self.stepper.close()

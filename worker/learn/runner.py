@@ -21,8 +21,13 @@ from worker.learn import checkpoint
 from worker.learn.config import config_object, resolve_config
 from worker.learn.demos import Demonstrations
 from worker.learn.evaluation import EVAL_SEED_OFFSET, convergence, evaluate
+from worker.learn.exploration import EpisodeOffset
 from worker.learn.loops import BCTrainer, Normaliser, OffPolicyTrainer, OnPolicyTrainer, demo_buffer
 from worker.learn.policy import LoadedPolicy, export_policy
+
+
+OFFSET_SEED = 104_729
+"""Added to the run seed for the warm-up offsets' own RNG stream (see `EpisodeOffset`)."""
 
 
 class TrainingHooks(Protocol):
@@ -90,6 +95,7 @@ def _build(
     stop: _Stopper,
 ):
     from worker.learn.demos import ACT_DIM, OBS_DIM
+    from worker.sim.env import EPISODE_STEPS
 
     needs_demos = algo in ("bc", "bc-sac", "cl-sac", "awac")
     if needs_demos and (demos is None or len(demos) == 0):
@@ -117,8 +123,14 @@ def _build(
         from worker.learn.cl_sac import CLSAC as Agent
     else:
         from worker.learn.sac import SAC as Agent
+    offset_std = getattr(cfg, "warmup_offset_std", 0.0)
+    offset = (
+        EpisodeOffset(offset_std, cfg.warmup_offset_steps, EPISODE_STEPS, act_dim, seed + OFFSET_SEED)
+        if offset_std
+        else None
+    )
     return OffPolicyTrainer(
-        algo, cfg, Agent(cfg, obs_dim, act_dim, device), env, rng, norm, demos_buf, device
+        algo, cfg, Agent(cfg, obs_dim, act_dim, device), env, rng, norm, demos_buf, device, offset
     )
 
 
