@@ -25,7 +25,6 @@ from worker.learn.exploration import EpisodeOffset
 from worker.learn.loops import BCTrainer, Normaliser, OffPolicyTrainer, OnPolicyTrainer, demo_buffer
 from worker.learn.policy import LoadedPolicy, export_policy
 
-
 OFFSET_SEED = 104_729
 """Added to the run seed for the warm-up offsets' own RNG stream (see `EpisodeOffset`)."""
 
