@@ -12,6 +12,8 @@ headset streams), so every figure of the method section can be rerun on any mach
         --offset a2=-0.03 --offset a0=-0.015,a2=-0.03                              # D19: a shift every state shares
     python benchmarks/finetune_diagnostics.py push --task ball --seed 42           # D20: InfoNCE's push on the actor
     python benchmarks/finetune_diagnostics.py slope --task ball --seed 42          # D21: the critic's action slope
+    python benchmarks/finetune_diagnostics.py slope --task ball --seed 42 --offset-std 0.03 --offset-steps 20  # D23
+    python benchmarks/finetune_diagnostics.py drop-noise                         # D23: the no-collapse bar's noise
     python benchmarks/finetune_diagnostics.py run --algo cl-sac --seed 42 --steps 10000 \\
         --set '{"bc_reg_weight": 0}' --out benchmarks/results/finetune/cl-sac-nobc-42.jsonl
 
@@ -387,6 +389,19 @@ def _true_slope(env, episodes: list, agent, cfg, steps: list[int], delta: float)
             "fd_sign_agreement": [round(float(v), 2) for v in (np.sign(true_a) == np.sign(critic_a)).mean(0)]}
 
 
+def drop_noise(args: argparse.Namespace) -> None:
+    """D23: how often a policy that never changes shows a drop of more than ``--threshold`` below its start, when
+    the start and each of ``--evaluations`` later evaluations are ``n``-episode binomial draws of one success rate."""
+    rng = np.random.default_rng(args.seed)
+    for n in args.n:
+        for rate in args.rates:
+            start = rng.binomial(n, rate, args.trials) / n
+            later = rng.binomial(n, rate, (args.trials, args.evaluations)) / n
+            dropped = (start[:, None] - later > args.threshold + 1e-9).any(1)
+            print(json.dumps({"episodes": n, "success_rate": rate, "evaluations": args.evaluations,
+                              "threshold": args.threshold, "share_with_a_drop": round(float(dropped.mean()), 3)}))
+
+
 class _JsonlHooks:
     def __init__(self, out: pathlib.Path):
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -438,7 +453,7 @@ def run(args: argparse.Namespace) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "bias", "push", "slope", "run"):
+    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "bias", "push", "slope", "drop-noise", "run"):
         p = sub.add_parser(name)
         p.add_argument("--task", default="bottle")
         p.add_argument("--demos", type=int, default=15)
@@ -464,6 +479,14 @@ def main() -> None:
                                      help="a constant action offset, e.g. a0=-0.015,a2=-0.03 (repeatable)")
     sub.choices["bias"].add_argument("--noise", type=float, default=0.05,
                                      help="exploration noise of the training episodes (log-std -3)")
+    p = sub.choices["drop-noise"]
+    p.add_argument("--n", type=lambda text: [int(x) for x in text.split(",")], default=[20, 50],
+                   help="episodes per evaluation")
+    p.add_argument("--rates", type=lambda text: [float(x) for x in text.split(",")],
+                   default=[0.5, 0.6, 0.7, 0.8, 0.9, 0.95], help="the unchanging policy's success rates")
+    p.add_argument("--evaluations", type=int, default=7, help="evaluations after the actor starts (fast: 4k ... 15k)")
+    p.add_argument("--threshold", type=float, default=0.10, help="the bar: a drop of more than this fails")
+    p.add_argument("--trials", type=int, default=200_000)
     sub.choices["escape"].add_argument("--policy", action="append", default=[],
                                        help="NAME=PATH of an exported policy (.safetensors, its .json beside)")
     p = sub.choices["run"]
@@ -476,7 +499,7 @@ def main() -> None:
     p.add_argument("--out", required=True)
     args = parser.parse_args()
     commands = {"reward-audit": reward_audit, "escape": escape, "bc-stability": bc_stability, "shortcut": shortcut,
-                "bias": bias, "push": push, "slope": slope, "run": run}
+                "bias": bias, "push": push, "slope": slope, "drop-noise": drop_noise, "run": run}
     commands[args.command](args)
 
 

@@ -189,3 +189,16 @@ def test_runs_from_demos_recorded_another_way_are_marked_and_counted() -> None:
     page = render([*runs[:3], other, *runs[4:]], root=Path("r"), figure="c.png")
     assert "| metric | BC† | SAC | Ours (CL-SAC) |" in page
     assert "1 files learned from demonstrations recorded another way** (datasets `repro-bottle`" in page
+
+
+def test_setup_tells_which_files_share_a_recording() -> None:
+    from worker.bench.report import recordings_lines
+
+    runs = _runs()
+    assert recordings_lines(runs) == []  # no file names a digest: nothing to say
+    first, second = "a" * 16, "b" * 16
+    tagged = [r.model_copy(update={"dataset_digest": first if i < 2 else second}) for i, r in enumerate(runs[:3])]
+    line = recordings_lines([*tagged, *runs[3:]])[0]
+    dataset = runs[0].dataset
+    assert f"`{dataset}`: `aaaaaaaa` 2 files, `bbbbbbbb` 1 files" in line
+    assert "; 4 older files name none." in line  # the BC files; SAC from scratch learns from no demonstrations

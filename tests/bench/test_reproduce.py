@@ -81,6 +81,7 @@ def test_each_finished_run_is_written_with_its_own_final_evaluation(worker: Fake
     assert (summary.final.n_episodes, summary.final.successes, summary.final.seed) == (4, 2, 1_000_001)
     assert summary.final.mean_length == 42.0 and summary.final_episodes == 4
     assert summary.config == jobs[0].config and summary.budget_steps == 300
+    assert summary.dataset is None and summary.dataset_digest is None  # SAC from scratch learns from no demos
     assert [p.step for p in summary.evaluations] == [100, 200, 300] and summary.best.step == 300
     assert list(summary.metrics) == ["charts/success_rate"]  # no throughput, evaluations kept apart
     assert len(summary.metrics["charts/success_rate"].step) == 200

@@ -45,3 +45,12 @@ def test_bc_reduces_mse_on_toy_dataset():
     for _ in range(300):
         last = float(bc.update(buf, 64)["losses/bc_loss"])
     assert last < 0.2 * first
+
+
+def test_the_digest_tells_recordings_apart():
+    episodes = [_episode(5, True), _episode(3, False)]
+    same = Demonstrations.from_episode_arrays(episodes).digest()
+    assert same == Demonstrations.from_episode_arrays([dict(e) for e in episodes]).digest() and len(same) == 16
+    moved = [dict(e) for e in episodes]
+    moved[0]["action"] = moved[0]["action"] + 1e-6
+    assert Demonstrations.from_episode_arrays(moved).digest() != same

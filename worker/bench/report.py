@@ -253,6 +253,22 @@ def mixed_configs(runs: list[RunSummary]) -> list[str]:
     return found
 
 
+def recordings_lines(runs: list[RunSummary]) -> list[str]:
+    """One line saying which files share a recording (`dataset_digest`), when any file names one."""
+    named = [r for r in runs if r.dataset_digest]
+    if not named:
+        return []
+    per_dataset: dict[str, dict[str, int]] = {}
+    for r in named:
+        counts = per_dataset.setdefault(r.dataset or "?", {})
+        counts[r.dataset_digest] = counts.get(r.dataset_digest, 0) + 1
+    parts = [f"`{name}`: " + ", ".join(f"`{digest[:8]}` {n} files" for digest, n in sorted(counts.items()))
+             for name, counts in sorted(per_dataset.items())]
+    older = sum(1 for r in runs if r.dataset and not r.dataset_digest)
+    return ["- Recordings (digest of the demonstrations, files that share one are paired): " + "; ".join(parts)
+            + (f"; {older} older files name none" if older else "") + "."]
+
+
 def setup_section(runs: list[RunSummary], root: Path) -> str:
     """Where the numbers come from: files, commands, budgets, evaluation, code and machines."""
     per_task = ", ".join(f"{t}: {sum(r.task == t for r in runs)}" for t in tasks_of(runs))
@@ -293,6 +309,7 @@ def setup_section(runs: list[RunSummary], root: Path) -> str:
            "(datasets " + ", ".join(sorted({f"`{r.dataset}`" for r in recorded_otherwise})) + "; `dexlab bench "
            "reproduce` now records stratified placements, `sim-headset --spread`): marked too, and redone."]
           if recorded_otherwise else []),
+        *recordings_lines(runs),
         ("- **Seeds ran with different configs**: " + "; ".join(mixed) + "." if mixed else
          "- Within each task and algorithm, every seed ran with the same config."),
         "- Code: " + ", ".join(f"`{c}`" + (" with uncommitted changes" if d else "") for c, d in commits)
@@ -346,7 +363,9 @@ def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "
               "collapse.",
               "- **Worst drop below the BC start once the actor moves** (BC+SAC, CL-SAC): the last evaluation before "
               "the actor starts updating (`learning_starts` + `critic_warmup_updates` steps) minus the lowest one "
-              "after it, worst seed; issue 13's bar is at most 10 points.",
+              "after it, worst seed; issue 13's bar is at most 10 points. The drop is noisy: with 20-episode "
+              "evaluations a policy that never changes, at 50-80 % success, drops by more than 10 points in 51-57 % "
+              "of runs, and by more than 30 points in 3-9 % (`python benchmarks/finetune_diagnostics.py drop-noise`).",
               "- **Iteration**: one evaluation interval (`eval_every` environment steps). **Convergence**: the first "
               "evaluation at which success reaches θ (`convergence_threshold`, 0.8 by default) and stays at or above "
               "it for 3 consecutive evaluations. Runs that never converge are reported as *censored*, never dropped; "

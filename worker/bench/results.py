@@ -122,6 +122,10 @@ class RunSummary(_Model):
     eval_wall_s: float
     """Wall-clock seconds of the final evaluation job."""
     dataset: str | None
+    dataset_digest: str | None = None
+    """`Demonstrations.digest` of the demonstrations the run learned from: files of one dataset name with
+    different digests learned from different recordings (None: no demonstrations, or a file older than the
+    field)."""
     code: CodeVersion
     machine: Machine
     run_id: int

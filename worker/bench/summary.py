@@ -85,12 +85,20 @@ def summarise(session: Session, job: Job, run: Run, eval_run: Run, *, final_epis
                                 window=int(conv.get("window", 3))),
         metrics=metric_curves(session, run.id),
         wall_s=max(_duration(run), points[-1].wall_s if points else 0.0), eval_wall_s=_duration(eval_run),
-        dataset=job.dataset, code=code_version(),
+        dataset=job.dataset, dataset_digest=_demo_digest(run), code=code_version(),
         machine=Machine(host=platform.node(), worker=run.worker, processor=processor(), cores=os.cpu_count() or 0,
                         platform=platform.platform()),
         run_id=run.id, eval_run_id=eval_run.id,
         finished_at=_utc(eval_run.finished_at),
         command=command)
+
+
+def _demo_digest(run: Run) -> str | None:
+    """The digest of the demonstrations `run` learned from, loaded as its training job loaded them."""
+    from worker.jobs.training import load_demonstrations
+
+    demos = load_demonstrations(run)
+    return None if demos is None else demos.digest()
 
 
 def _utc(moment: datetime | None) -> str:

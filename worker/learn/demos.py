@@ -1,5 +1,6 @@
 """Expert demonstrations as flat transition arrays (numpy only)."""
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,6 +76,14 @@ class Demonstrations:
             terminals=np.concatenate(parts["term"]),
             n_episodes=len(parts["obs"]),
         )
+
+    def digest(self) -> str:
+        """The first 16 hex digits of a sha256 over every array: two datasets with the same name but another
+        digest are different recordings (a fresh machine's gateway records them anew, docs/results.md D22)."""
+        h = hashlib.sha256()
+        for array in (self.obs, self.actions, self.rewards, self.next_obs, self.terminals):
+            h.update(np.ascontiguousarray(array).tobytes())
+        return h.hexdigest()[:16]
 
     def returns_to_go(self, gamma: float, reward_scale: float = 1.0) -> np.ndarray:
         """(N,) discounted return each transition's episode earned from that step on, rewards times
