@@ -196,9 +196,10 @@ class BCSACConfig(SACConfig):
     warmup_offset_std: float = 0.0
     """Std of a constant action offset added over a window of each training episode collected while the
     critic warms up (from the first step to the actor's first update; needs critic_warmup_updates > 0),
-    redrawn per episode (0 = off, as in the paper). The cloned policy's per-step
-    noise never shows the critic what a shift that many steps share does, and on the ball its action slope
-    at the demo states was chance when the actor started (docs/results.md, D21, D23)."""
+    redrawn per episode (0 = off, as in the paper). The cloned policy's per-step noise never shows the critic
+    what a shift that many steps share does (D21). Measured harmful, so off in every preset: at std 0.03 over
+    20 steps the warm-up episodes succeed half as often and the ball's five seeds ended 13 points lower on
+    average (82 -> 69 %, docs/results.md, D23)."""
     warmup_offset_steps: int = 0
     """Length of that window in steps, from a uniformly drawn start (0 = the whole episode)."""
 
