@@ -23,3 +23,14 @@ def test_export_ema_tau_must_be_a_fraction():
 
     with pytest.raises(ValueError, match="export_ema_tau"):
         resolve_config("cl-sac", "fast", {"export_ema_tau": 1.5})
+
+
+def test_awac_exports_the_average_from_its_bc_start_too(tmp_path):
+    run = {"bc_updates": 50, "offline_updates": 50, "total_env_steps": 120, "eval_every": 0, "checkpoint_every": 0}
+    bc_start = policy_actions(train("awac", tmp_path / "bc", **{**run, "offline_updates": 0, "total_env_steps": 40})[0])
+    actor = policy_actions(train("awac", tmp_path / "actor", **run, export_ema_tau=0.0)[0])
+    frozen = policy_actions(train("awac", tmp_path / "frozen", **run, export_ema_tau=1e-12)[0])
+    latest = policy_actions(train("awac", tmp_path / "latest", **run, export_ema_tau=1.0)[0])
+    assert np.abs(actor - bc_start).max() > 1e-4
+    np.testing.assert_allclose(frozen, bc_start, atol=1e-6)
+    np.testing.assert_array_equal(latest, actor)

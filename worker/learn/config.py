@@ -274,6 +274,10 @@ class AWACConfig(CommonConfig):
     """Lower clamp of the actor's log standard deviation."""
     log_std_max: float = 0.0
     """Upper clamp of the actor's log standard deviation."""
+    export_ema_tau: float = 0.0
+    """Polyak fraction, per actor update, of a running average of the actor's weights that starts where
+    the actor starts (after BC when bc_updates > 0); the average is what is evaluated and exported (0 = the
+    actor itself), as for BC+SAC (D14)."""
 
 
 @dataclass

@@ -165,6 +165,7 @@ class OffPolicyTrainer:
         if self.algo in ("bc-sac", "cl-sac"):
             self.agent.freeze_prior()
         elif self.algo == "awac":
+            self.agent.start_average()
             for i in range(cfg.offline_updates):
                 self.last = self.agent.update(self.demos.sample(cfg.batch_size))
                 if i % 100 == 0 and should_stop():
