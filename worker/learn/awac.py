@@ -12,12 +12,13 @@ import copy
 
 import torch
 
+from worker.learn.averaging import ExportedAverage
 from worker.learn.buffers import Batch
 from worker.learn.config import AWACConfig
 from worker.learn.nets import SquashedGaussianActor, TwinCritic, adam, polyak
 
 
-class AWAC:
+class AWAC(ExportedAverage):
     """Advantage-weighted actor-critic."""
 
     needs_expert_batch = False
@@ -31,18 +32,7 @@ class AWAC:
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.actor_opt = adam(self.actor.parameters(), cfg.actor_lr or cfg.lr)
         self.critic_opt = adam(self.critic.parameters(), cfg.lr)
-        self.export_tau = cfg.export_ema_tau
-        self.averaged = copy.deepcopy(self.actor).requires_grad_(False) if self.export_tau else None
-
-    def start_average(self) -> None:
-        """Start the exported average (``export_ema_tau``) at the actor as it is now (after BC)."""
-        if self.averaged is not None:
-            self.averaged.load_state_dict(self.actor.state_dict())
-
-    @property
-    def exported_actor(self) -> SquashedGaussianActor:
-        """The actor that is evaluated and exported: the weight average when ``export_ema_tau`` > 0."""
-        return self.averaged if self.averaged is not None else self.actor
+        self.init_average(cfg.export_ema_tau)
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
@@ -73,8 +63,7 @@ class AWAC:
             self.actor_opt.zero_grad()
             actor_loss.backward()
             self.actor_opt.step()
-            if self.averaged is not None:
-                polyak(self.averaged, self.actor, self.export_tau)
+            self.update_average()
             metrics.update(
                 {"losses/actor_loss": actor_loss.detach(), "diag/awac_weight_mean": weights.mean()}
             )

@@ -12,12 +12,13 @@ import math
 
 import torch
 
+from worker.learn.averaging import ExportedAverage
 from worker.learn.buffers import Batch
 from worker.learn.config import SACConfig
 from worker.learn.nets import SquashedGaussianActor, TwinCritic, adam, polyak
 
 
-class SAC:
+class SAC(ExportedAverage):
     """Twin-critic SAC with auto-tuned (or fixed) temperature."""
 
     def __init__(self, cfg: SACConfig, obs_dim: int, act_dim: int, device: torch.device):
@@ -44,8 +45,7 @@ class SAC:
         self.prior = copy.deepcopy(self.actor).requires_grad_(False) if needs_prior else None
         self.anchor_kept: dict[str, torch.Tensor] = {}
         """Fraction of the states the last actor update anchored, per anchor (``anchor_q_filter``)."""
-        self.export_tau = getattr(cfg, "export_ema_tau", 0.0)
-        self.averaged = copy.deepcopy(self.actor).requires_grad_(False) if self.export_tau else None
+        self.init_average(getattr(cfg, "export_ema_tau", 0.0))
 
     def set_actor_lr_fraction(self, fraction: float) -> None:
         """Scale the actor's learning rate to ``fraction`` of actor_lr (the head's, if any, stays)."""
@@ -112,8 +112,7 @@ class SAC:
         self.actor_opt.step()
         if self.prior is not None and getattr(self.cfg, "prior_ema_tau", 0.0):
             polyak(self.prior, self.actor, self.cfg.prior_ema_tau)
-        if self.averaged is not None:
-            polyak(self.averaged, self.actor, self.export_tau)
+        self.update_average()
         metrics["losses/actor_loss"] = loss.detach()
         metrics.update({f"diag/{name}_anchor_kept": kept for name, kept in self.anchor_kept.items()})
         if self.alpha_opt is not None:
@@ -132,14 +131,9 @@ class SAC:
     def freeze_prior(self) -> None:
         """Keep the actor as it is now (after BC) as the prior of ``prior_reg_weight`` and as the start of
         the exported average (``export_ema_tau``)."""
-        for copy_ in (self.prior, self.averaged):
-            if copy_ is not None:
-                copy_.load_state_dict(self.actor.state_dict())
-
-    @property
-    def exported_actor(self) -> SquashedGaussianActor:
-        """The actor that is evaluated and exported: the weight average when ``export_ema_tau`` > 0."""
-        return self.averaged if self.averaged is not None else self.actor
+        if self.prior is not None:
+            self.prior.load_state_dict(self.actor.state_dict())
+        self.start_average()
 
     def _prior_loss(self, obs: torch.Tensor, mean_action: torch.Tensor) -> dict[str, torch.Tensor]:
         """The anchors to the frozen BC policy on ``obs``: the MSE of the actor's mean action to the prior's
