@@ -14,6 +14,7 @@ headset streams), so every figure of the method section can be rerun on any mach
     python benchmarks/finetune_diagnostics.py slope --task ball --seed 42          # D21: the critic's action slope
     python benchmarks/finetune_diagnostics.py slope --task ball --seed 42 --offset-std 0.03 --offset-steps 20  # D23
     python benchmarks/finetune_diagnostics.py drop-noise                         # D23: the no-collapse bar's noise
+    python benchmarks/finetune_diagnostics.py failures --task ball --seed 42 --policy-id cl-sac=12  # how episodes fail
     python benchmarks/finetune_diagnostics.py run --algo cl-sac --seed 42 --steps 10000 \\
         --set '{"bc_reg_weight": 0}' --out benchmarks/results/finetune/cl-sac-nobc-42.jsonl
 
@@ -422,6 +423,83 @@ class _JsonlHooks:
     def on_checkpoint(self, step: int, path: pathlib.Path) -> None: ...
 
 
+def episode_anatomy(env, policy, seed: int) -> dict[str, float | str]:
+    """One evaluation episode: its outcome, where the object stood, and how far the grasp got."""
+    from worker.sim.events import read_contacts
+
+    base = env.unwrapped
+    obs, _ = env.reset(seed=seed)
+    start, _ = base.object_pose()
+    row = {"seed": seed, "x": round(float(start[0]), 3), "y": round(float(start[1]), 3), "first_touch": -1,
+           "max_lift": 0.0, "max_parts": 0, "parts_at_max_lift": 0, "closure_end": 0.0}
+    done, t, closures = False, 0, []
+    while not done:
+        action = policy(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        done, t = terminated or truncated, t + 1
+        closures.append(float(action[6]))
+        pos, _ = base.object_pose()
+        parts = len(read_contacts(base.client, base.robot, base.task.body, base.table).hand_groups)
+        if parts and row["first_touch"] < 0:
+            row["first_touch"] = t
+        lift = float(pos[2] - base._rest_z)
+        if lift > row["max_lift"]:
+            row["max_lift"], row["parts_at_max_lift"] = round(lift, 4), parts
+        row["max_parts"] = max(row["max_parts"], parts)
+    outcome = "success" if info["success"] else "collision" if info["collision"] else \
+        "contact timeout" if info["contact"] else "no contact"
+    row.update(outcome=outcome, length=t, closure_end=round(float(np.mean(closures[-10:])), 3),
+               pushed=round(float(np.linalg.norm(pos[:2] - start[:2])), 3))
+    return row
+
+
+def failures(args: argparse.Namespace) -> None:
+    """How a policy's evaluation episodes fail: outcome per placement, first touch, lift, hand parts touching.
+
+    Policies: the BC start (scripted demos, ``--seed``), ``--policy NAME=PATH`` files and ``--policy-id NAME=ID``
+    rows of the database (a run's exported policy). One JSON line per episode, then one summary per policy.
+    """
+    import worker.sim
+
+    policies = {}
+    if not args.no_bc:
+        actor = cloned_actor(expert_demos(args.task, args.demos), args.bc_updates, args.seed)
+        policies["BC"] = deterministic(actor, np.random.default_rng(args.seed))
+    for spec in args.policy:
+        name, path = spec.split("=", 1)
+        policies[name] = load_policy(pathlib.Path(path)).act
+    for spec in args.policy_id:
+        name, policy_id = spec.split("=", 1)
+        policies[name] = stored_policy(int(policy_id)).act
+    env = worker.sim.make_env(args.task)
+    for name, policy in policies.items():
+        rows = [episode_anatomy(env, policy, EVAL_SEED + args.eval_seed + ep) for ep in range(args.episodes)]
+        for row in rows:
+            print(json.dumps({"policy": name, **row}), flush=True)
+        summary = {"policy": name, "episodes": len(rows)}
+        for outcome in ("success", "collision", "contact timeout", "no contact"):
+            group = [r for r in rows if r["outcome"] == outcome]
+            summary[outcome] = {"n": len(group), **({k: round(float(np.mean([r[k] for r in group])), 3) for k in
+                                                    ("x", "y", "first_touch", "max_lift", "max_parts", "length",
+                                                     "closure_end", "pushed")} if group else {})}
+        print(json.dumps({"summary": summary}), flush=True)
+    env.close()
+
+
+def stored_policy(policy_id: int):
+    """A policy row of the configured database (``DEXLAB_DATABASE_URL``), loaded for acting."""
+    from backend.db.engine import get_sessionmaker
+    from backend.db.models import Policy
+    from worker.jobs.artifacts import read_policy
+    from worker.learn.policy import LoadedPolicy
+
+    with get_sessionmaker()() as session:
+        policy = session.get(Policy, policy_id)
+        if policy is None:
+            raise SystemExit(f"policy {policy_id} does not exist")
+        return LoadedPolicy.from_bytes(*read_policy(policy))
+
+
 def run(args: argparse.Namespace) -> None:
     """One training run outside Celery, every metric to ``--out`` as JSON lines."""
     from worker.learn.runner import run_training
@@ -453,7 +531,8 @@ def run(args: argparse.Namespace) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
-    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "bias", "push", "slope", "drop-noise", "run"):
+    for name in ("reward-audit", "escape", "bc-stability", "shortcut", "bias", "push", "slope", "drop-noise",
+                 "failures", "run"):
         p = sub.add_parser(name)
         p.add_argument("--task", default="bottle")
         p.add_argument("--demos", type=int, default=15)
@@ -489,6 +568,11 @@ def main() -> None:
     p.add_argument("--trials", type=int, default=200_000)
     sub.choices["escape"].add_argument("--policy", action="append", default=[],
                                        help="NAME=PATH of an exported policy (.safetensors, its .json beside)")
+    p = sub.choices["failures"]
+    p.add_argument("--policy", action="append", default=[], help="NAME=PATH of an exported policy (.safetensors)")
+    p.add_argument("--policy-id", action="append", default=[], help="NAME=ID of a policy row in the database")
+    p.add_argument("--eval-seed", type=int, default=0, help="the run's seed: its evaluations reset from 1e6 + seed")
+    p.add_argument("--no-bc", action="store_true", help="skip the BC start")
     p = sub.choices["run"]
     p.add_argument("--algo", default="cl-sac")
     p.add_argument("--steps", type=int, default=10_000)
@@ -499,7 +583,8 @@ def main() -> None:
     p.add_argument("--out", required=True)
     args = parser.parse_args()
     commands = {"reward-audit": reward_audit, "escape": escape, "bc-stability": bc_stability, "shortcut": shortcut,
-                "bias": bias, "push": push, "slope": slope, "drop-noise": drop_noise, "run": run}
+                "bias": bias, "push": push, "slope": slope, "drop-noise": drop_noise, "failures": failures,
+                "run": run}
     commands[args.command](args)
 
 
