@@ -202,3 +202,13 @@ def test_setup_tells_which_files_share_a_recording() -> None:
     dataset = runs[0].dataset
     assert f"`{dataset}`: `aaaaaaaa` 2 files, `bbbbbbbb` 1 files" in line
     assert "; 4 older files name none." in line  # the BC files; SAC from scratch learns from no demonstrations
+
+
+def test_every_run_table_shows_dropped_grasps_where_the_file_recorded_them() -> None:
+    from worker.bench.report import runs_table
+
+    old, new = make_summary("cl-sac", 42, 0.8), make_summary("cl-sac", 97, 0.8)
+    new.final.dropped_rate = 0.12
+    rows = runs_table([old, new]).splitlines()
+    assert "| dropped |" in rows[0]
+    assert "| 10% | – |" in rows[2] and "| 10% | 12% |" in rows[3]  # collisions, then dropped

@@ -53,3 +53,36 @@ def test_evaluate_counts_events_per_episode_and_is_seeded():
         "collision_rate",
         "contact_rate",
     }
+
+
+class LiftScriptEnv:
+    """Episodes of three steps whose object rises as scripted: (lifts per step, success at the end)."""
+
+    def __init__(self, episodes: list[tuple[list[float], bool]]):
+        self.episodes, self.current = episodes, 0
+
+    def reset(self, seed=None):
+        self.t, self.lifts, self.success = 0, *self.episodes[self.current % len(self.episodes)]
+        self.current += 1
+        return np.zeros(20, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        done = self.t == len(self.lifts)
+        info = {"success": done and self.success, "collision": False, "contact": done and not self.success,
+                "lift": self.lifts[self.t - 1]}
+        return np.zeros(20, np.float32), 0.0, done and self.success, done and not self.success, info
+
+    def close(self):
+        pass
+
+
+def test_evaluate_counts_grasps_that_lift_the_object_and_lose_it():
+    episodes = [([0.0, 0.03, 0.0], False),  # lifted 3 cm, then dropped
+                ([0.0, 0.03, 0.07], True),  # a success is not a drop
+                ([0.0, 0.01, 0.0], False),  # a 1 cm wobble is not a lift
+                ([0.0, 0.0, 0.0], False)]
+    out = evaluate(lambda obs: np.zeros(8, np.float32), lambda seed: LiftScriptEnv(episodes), 4, seed=0)
+    assert out.success_rate == 0.25 and out.contact_rate == 0.75
+    assert out.dropped_rate == 0.25
+    assert evaluate(lambda obs: np.zeros(8, np.float32), lambda seed: FakeGraspEnv(), 2, seed=0).dropped_rate == 0.0

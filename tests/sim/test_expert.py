@@ -17,6 +17,8 @@ def test_expert_solves_each_task(make, task):
             if terminated or truncated:
                 break
         wins += info["success"]
+        if info["success"]:
+            assert info["lift"] >= env.unwrapped.lift_height
     assert wins >= 4
 
 

@@ -226,17 +226,18 @@ def ablation_table(runs: list[RunSummary], task: str) -> str | None:
 
 def runs_table(runs: list[RunSummary]) -> str:
     """One row per comparison run and variant: its evaluation curve, final evaluation and dip, per seed."""
-    rows = ["| task | run | seed | evaluations during training | final (Wilson 95%) | collisions | drop below BC "
-            "start | training min |", "|---|---|---|---|---|---|---|---|"]
+    rows = ["| task | run | seed | evaluations during training | final (Wilson 95%) | collisions | dropped | drop "
+            "below BC start | training min |", "|---|---|---|---|---|---|---|---|---|"]
     for task in tasks_of(runs):
         for name, group in comparison(runs, task, variants=True).items():
             for r in sorted(group, key=lambda r: r.seed):
                 curve = " / ".join(f"{100 * p.success_rate:.0f}" for p in r.evaluations) or "–"
                 low, high = wilson_interval(r.final.successes, r.final.n_episodes)
-                drop = drop_below_start(r)
+                drop, dropped = drop_below_start(r), r.final.dropped_rate
                 rows.append(f"| {task} | {display(name)}{stale_mark([r])} | {r.seed} | {curve} "
                             f"| {100 * r.final.success_rate:.0f}% "
                             f"({100 * low:.0f}–{100 * high:.0f}) | {100 * r.final.collision_rate:.0f}% | "
+                            f"{'–' if dropped is None else f'{100 * dropped:.0f}%'} | "
                             f"{'–' if drop is None else f'{100 * drop:.0f}'} | {r.wall_s / 60:.1f} |")
     return "\n".join(rows)
 
@@ -343,7 +344,9 @@ def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "
             if table:
                 parts += [f"### {TASK_TITLES.get(task, task)}", "", table, ""]
     parts += ["## Every run", "", "Success in % of each periodic evaluation, then the final evaluation of the exported "
-              "policy; the drop is the last evaluation before the actor moves minus the lowest after it (points).",
+              "policy; *dropped*: its final episodes that lifted the object 2 cm or more and still failed (a grasp "
+              "that did not hold; – for files written before it was recorded); the drop is the last evaluation "
+              "before the actor moves minus the lowest after it (points).",
               "", runs_table(runs), ""]
     parts += ["## Aggregate over seeds and tasks (interquartile mean, stratified bootstrap)", "",
               iqm_table(runs, tasks), "", "## Learning curves (Fig. 6)", "",

@@ -42,6 +42,8 @@ class FinalEvaluation(_Model):
     collision_rate: float
     contact_rate: float
     mean_length: float | None = None
+    dropped_rate: float | None = None
+    """Episodes that lifted the object 2 cm or more and ended without success (None: written before it)."""
     seed: int
 
 

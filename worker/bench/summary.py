@@ -78,7 +78,7 @@ def summarise(session: Session, job: Job, run: Run, eval_run: Run, *, final_epis
             success_rate=final.success_rate, success_ci_low=final.success_ci_low,
             success_ci_high=final.success_ci_high, mean_reward=final.mean_reward, std_reward=final.std_reward,
             collision_rate=final.collision_rate, contact_rate=final.contact_rate,
-            mean_length=summary.get("mean_length"), seed=final.seed),
+            mean_length=summary.get("mean_length"), dropped_rate=summary.get("dropped_rate"), seed=final.seed),
         best=max(points, key=lambda p: p.success_rate, default=None), evaluations=points,
         convergence=Convergence(converged=bool(conv.get("converged", False)), step=conv.get("step"),
                                 wall_s=conv.get("wall_s"), evaluations=conv.get("evaluations"), theta=theta,

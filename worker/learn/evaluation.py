@@ -10,6 +10,9 @@ import numpy as np
 EVAL_SEED_OFFSET = 1_000_000
 """A run with seed s evaluates on reset seeds s + EVAL_SEED_OFFSET, +1, ...: demonstrations must be recorded
 below this offset, or the evaluation replays the demonstrated placements."""
+DROPPED_LIFT = 0.02
+"""m: an episode that ends without success after the object rose this far (``info["lift"]``) dropped it:
+the grasp closed on the object but did not hold (a third of the tasks' 6 cm success lift)."""
 
 
 @dataclass
@@ -23,6 +26,8 @@ class EvalSummary:
     collision_rate: float
     contact_rate: float
     mean_length: float
+    dropped_rate: float = 0.0
+    """Share of episodes that lifted the object at least DROPPED_LIFT and still ended without success."""
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -49,17 +54,18 @@ def evaluate(
     """Run ``n_episodes`` episodes with reset seeds seed, seed+1, ...; an event counts once per episode.
 
     Success, collision and contact are read from ``info["success"]`` (or ``is_success``),
-    ``info["collision"]`` and ``info["contact"]`` at every step. Stops early (summarising the episodes
-    done so far) when ``should_stop()`` turns True.
+    ``info["collision"]`` and ``info["contact"]`` at every step, the object's rise from ``info["lift"]``
+    (0 where the env has none). Stops early (summarising the episodes done so far) when ``should_stop()``
+    turns True.
     """
     env = env_factory(seed)
-    returns, lengths, success, collision, contact = [], [], [], [], []
+    returns, lengths, success, collision, contact, dropped = [], [], [], [], [], []
     try:
         for i in range(n_episodes):
             if should_stop():
                 break
             obs, _ = env.reset(seed=seed + i)
-            total, steps, flags = 0.0, 0, [False, False, False]
+            total, steps, flags, highest = 0.0, 0, [False, False, False], 0.0
             done = False
             while not done:
                 obs, reward, terminated, truncated, info = env.step(policy_act(obs))
@@ -68,12 +74,14 @@ def evaluate(
                 flags[0] |= bool(info.get("success", info.get("is_success", False)))
                 flags[1] |= bool(info.get("collision", False))
                 flags[2] |= bool(info.get("contact", False))
+                highest = max(highest, float(info.get("lift", 0.0)))
                 done = terminated or truncated
             returns.append(total)
             lengths.append(steps)
             success.append(flags[0])
             collision.append(flags[1])
             contact.append(flags[2])
+            dropped.append(highest >= DROPPED_LIFT and not flags[0])
     finally:
         env.close()
     n = len(returns)
@@ -89,6 +97,7 @@ def evaluate(
         collision_rate=_mean(collision),
         contact_rate=_mean(contact),
         mean_length=_mean(lengths),
+        dropped_rate=_mean(dropped),
     )
 
 

@@ -277,6 +277,7 @@ class _Session:
             "eval/std_reward": summary.std_reward,
             "eval/collision_rate": summary.collision_rate,
             "eval/contact_rate": summary.contact_rate,
+            "eval/dropped_rate": summary.dropped_rate,
         }
 
     def _checkpoint(self) -> None:

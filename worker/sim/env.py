@@ -146,9 +146,10 @@ class DexGraspEnv(gym.Env):
 
         state, palm, normal, obj = self._true_state()
         contacts = read_contacts(self.client, self.robot, self.task.body, self.table)
+        lift = float(obj[2] - self._rest_z)
         events = detect_events(
             contacts,
-            obj[2] - self._rest_z,
+            lift,
             self.lift_height,
             self._touched,
             self._t >= self.episode_steps,
@@ -164,7 +165,7 @@ class DexGraspEnv(gym.Env):
         self._prev_dist = dist
         truncated = not terminated and self._t >= self.episode_steps
         obs = self._observation(state, self.detector.observe(obj, self.np_random))
-        return obs, terms["reward/total"], terminated, truncated, _info(terms, events)
+        return obs, terms["reward/total"], terminated, truncated, _info(terms, events, lift)
 
     def _steps_held(self) -> int:
         """Steps an event that ends the episode at this step is charged for: the object stays lifted, the
@@ -246,9 +247,10 @@ def _validate_action(action: np.ndarray) -> np.ndarray:
     return np.clip(a, -1.0, 1.0)
 
 
-def _info(terms: dict[str, float], events: Events) -> dict[str, Any]:
+def _info(terms: dict[str, float], events: Events, lift: float) -> dict[str, Any]:
     return {
         **terms,
+        "lift": lift,
         "success": events.success,
         "collision": events.collision,
         "contact": events.contact,
