@@ -405,8 +405,13 @@ _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     # makes the weights tell good actions from bad (44 %), and its noise is capped as for BC+SAC. Its
     # learned-variance likelihood never reached BC's precision (ball: demo MSE 0.017, 0 %), so the actor
     # starts from BC as in BC+SAC and regresses its mean action with the advantage weights (ball 0 -> 100 %).
+    # Its evaluated and exported policy is the running average of the actor from its BC start, as BC+SAC's
+    # (D14): plain AWAC's late evaluations swing (ball seed 42: 90 % at 15k, 72 % over the final 50 episodes,
+    # under BC's 74 %); paired on one recording the average ends the ball's five seeds at a mean of 80 % against
+    # 77 %, every one at or above BC (docs/results.md, AWAC).
     "awac": {"demo_ratio": 0.5, "critic_layer_norm": True, "awac_lambda": 0.02, "log_std_max": -1.5,
-             "bc_updates": 3_000, "init_log_std": -3.0, "actor_lr": 3e-5, "actor_loss": "mse"},
+             "bc_updates": 3_000, "init_log_std": -3.0, "actor_lr": 3e-5, "actor_loss": "mse",
+             "export_ema_tau": 0.002},
 }
 PRESET_VALUES: dict[str, dict[str, Any]] = {"paper": _PAPER, "fast": _FAST}
 """Values every algorithm with the field takes under the preset."""
