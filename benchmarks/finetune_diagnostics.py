@@ -442,9 +442,8 @@ def episode_anatomy(env, policy, seed: int) -> dict[str, float | str]:
         parts = len(read_contacts(base.client, base.robot, base.task.body, base.table).hand_groups)
         if parts and row["first_touch"] < 0:
             row["first_touch"] = t
-        lift = float(pos[2] - base._rest_z)
-        if lift > row["max_lift"]:
-            row["max_lift"], row["parts_at_max_lift"] = round(lift, 4), parts
+        if info["lift"] > row["max_lift"]:
+            row["max_lift"], row["parts_at_max_lift"] = round(info["lift"], 4), parts
         row["max_parts"] = max(row["max_parts"], parts)
     outcome = "success" if info["success"] else "collision" if info["collision"] else \
         "contact timeout" if info["contact"] else "no contact"
