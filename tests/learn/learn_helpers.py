@@ -32,8 +32,8 @@ SHORT_FINETUNE = {"hidden_sizes": [32, 32], "bc_updates": 50, "learning_starts":
                   "critic_burst_updates": 100,
                   "total_env_steps": 160, "eval_every": 0, "checkpoint_every": 0, "expert_batch_size": 32}
 """BC+SAC / CL-SAC in seconds: BC, 20 critic-only updates, then actor updates."""
-BEFORE_ACTOR = {**SHORT_FINETUNE, "critic_warmup_updates": 200}
-"""The same run, but the actor never updates (a warmup of 200 > the 160 - 40 steps that update)."""
+BEFORE_ACTOR = {**SHORT_FINETUNE, "critic_warmup_updates": 1_000}
+"""The same run, but the actor never updates (a warmup of 1,000 > the (160 - 40) x updates_per_step updates)."""
 
 
 def policy_actions(result) -> np.ndarray:

@@ -40,10 +40,11 @@ def test_critic_warmup_leaves_actor_and_alpha_untouched():
 
 
 def test_checkpoint_round_trips_modules_and_optimisers(tmp_path: pathlib.Path):
-    cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "prior_reg_weight": 1.0}))
+    cfg = config_object(resolve_config("cl-sac", "fast", {"hidden_sizes": [16], "prior_reg_weight": 1.0,
+                                                          "policy_delay": 2}))
     agent = CLSAC(cfg, 20, 8, torch.device("cpu"))
     agent.update(random_batch(), random_batch())
-    agent.update(random_batch(), random_batch())  # the fast preset's policy_delay 2: the second one moves the actor
+    agent.update(random_batch(), random_batch())  # policy_delay 2: the second one moves the actor
     checkpoint.save(tmp_path, 7, {"agent": agent.state_dict(), "note": [1, "x", None]})
     step, state = checkpoint.load_latest(tmp_path)
     fresh = CLSAC(cfg, 20, 8, torch.device("cpu"))

@@ -42,7 +42,7 @@ def _demo_mse(algo: str, tmp_path, preset: str) -> dict[int, float]:
 @pytest.mark.parametrize("algo", ["bc-sac", "cl-sac"])
 def test_fast_preset_keeps_the_bc_policy_through_actor_updates(algo, tmp_path):
     mse = _demo_mse(algo, tmp_path, "fast")
-    bc_mse = mse[100]  # the actor starts updating after step 200 (100 collection + 100 critic-only updates)
+    bc_mse = mse[100]  # the actor starts after 100 collection steps and 100 critic-only updates (150-200 steps)
     assert max(mse.values()) <= 5 * bc_mse + 1e-3, mse
 
 

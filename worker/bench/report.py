@@ -365,10 +365,11 @@ def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "
               "evaluations (fewer episodes than the final one), averaged over seeds; a lowest far below BC is a "
               "collapse.",
               "- **Worst drop below the BC start once the actor moves** (BC+SAC, CL-SAC): the last evaluation before "
-              "the actor starts updating (`learning_starts` + `critic_warmup_updates` steps) minus the lowest one "
-              "after it, worst seed; issue 13's bar is at most 10 points. The drop is noisy: with 20-episode "
-              "evaluations a policy that never changes, at 50-80 % success, drops by more than 10 points in 51-57 % "
-              "of runs, and by more than 30 points in 3-9 % (`python benchmarks/finetune_diagnostics.py drop-noise`).",
+              "the actor starts updating (`learning_starts` + `critic_warmup_updates` / `updates_per_step` steps) "
+              "minus the lowest one after it, worst seed; issue 13's bar is at most 10 points. The drop is noisy: "
+              "with 20-episode evaluations a policy that never changes, at 50-80 % success, drops by more than 10 "
+              "points in 51-57 % of runs, and by more than 30 points in 3-9 % "
+              "(`python benchmarks/finetune_diagnostics.py drop-noise`).",
               "- **Iteration**: one evaluation interval (`eval_every` environment steps). **Convergence**: the first "
               "evaluation at which success reaches θ (`convergence_threshold`, 0.8 by default) and stays at or above "
               "it for 3 consecutive evaluations. Runs that never converge are reported as *censored*, never dropped; "

@@ -398,8 +398,14 @@ _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     # The actor's embeddings are not other rows' negatives: as negatives they pushed every action away from
     # the expert actions of the other states in the batch (60 % of the pull per state); without the push the
     # ball's finals rose by 10 points on average over five seeds (72 -> 82 %), bottle and drill unchanged (D20)
+    # Two critic updates per env step, the actor's rate unchanged (policy delay 4: one actor update per two
+    # env steps, as before) and the actor's start at step 3,000 as before (4,000 warm-up updates): on the
+    # ball the actor follows a critic whose action slope is at chance when it starts (D21); with twice the
+    # critic updates the ball's five seeds ended at 80-98 % (mean 87 %) against 74-92 % (82 %) on one
+    # recording, and no evaluation after the actor's start fell more than 10 points below BC's (D25).
     "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8, "cl_detach_std": True,
-               "cl_actor_negatives": False},
+               "cl_actor_negatives": False, "updates_per_step": 2, "policy_delay": 4,
+               "critic_warmup_updates": 4_000},
     # AWAC: with advantages divided by mean|Q| (normalize_adv), lambda 1 leaves every weight at ~1.02, so
     # the actor clones its own failed replay as much as the demos (10-24 % on the bottle); lambda 0.02
     # makes the weights tell good actions from bad (44 %), and its noise is capped as for BC+SAC. Its
