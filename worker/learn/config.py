@@ -352,7 +352,8 @@ _FAST_FINETUNE = {
     # BC+SAC / CL-SAC fine-tuning, each measured on BottleGrasp with 15 demos (docs/results.md, method):
     # - 15,000 steps: the actor starts at step 3,000 and most runs peak by 6-10k, but the slow ones
     #   were still climbing at 10k (drill seed 42: 78 % at 10k, 82 % at 15k; ball seed 215: 40 -> 82 %);
-    #   CL-SAC then takes 8.5 min on the drill and 12.5 on the ball, two runs on the two cores;
+    #   CL-SAC then takes 10-12 min on the drill and 14 on the ball (two critic updates per step, D25), two
+    #   runs on the two cores;
     "total_env_steps": 15_000,
     "eval_every": 2_000,
     # - a fixed, small temperature: auto-alpha toward -|A| = -8 cannot be met by a BC-precise actor
