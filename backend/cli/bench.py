@@ -1,4 +1,4 @@
-"""`dexlab bench reproduce | promote | report`: the paper's comparison, one file per run, then docs/results.md."""
+"""`dexlab bench reproduce | promote | rebase | report`: the paper's comparison, one file per run, then its page."""
 
 from __future__ import annotations
 
@@ -6,8 +6,12 @@ import json
 import shlex
 import signal
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
+
+if TYPE_CHECKING:
+    from worker.bench.promote import Rebase, Unreproducible
 
 bench_app = typer.Typer(help="Reproduce the paper's comparison.", no_args_is_help=True)
 
@@ -171,19 +175,54 @@ def promote(
     Refuses, changing nothing, unless every file is exactly what `dexlab bench reproduce` now runs for the
     preset. Run `dexlab bench report` afterwards.
     """
-    from worker.bench.promote import apply_promotion, plan_promotions
+    from worker.bench.promote import apply_promotion, plan_promotions, plan_rebases
 
     label = keep_old_as or None
     try:
         promotions = plan_promotions(results, algorithm, variant, label, _names(tasks) or None)
+        rebases, unreproducible = plan_rebases(results, algorithm, _names(tasks) or None, skip_variant=variant)
     except ValueError as exc:
         typer.secho(f"error: {exc}", err=True, fg="red")
         raise typer.Exit(2) from None
     for p in promotions:
         kept = f" (old file kept as {p.kept_as}, overrides {json.dumps(p.kept_overrides)})" if p.kept_as else ""
-        typer.echo(f"{'would promote' if dry_run else 'promoted'} {p.variant_file} -> {p.preset_file}{kept}")
+        if p.variant_file is None:
+            typer.echo(f"{'would keep' if dry_run else 'kept'} {p.preset_file} as {p.kept_as}, overrides "
+                       f"{json.dumps(p.kept_overrides)} (no {variant} file replaces it)")
+        else:
+            typer.echo(f"{'would promote' if dry_run else 'promoted'} {p.variant_file} -> {p.preset_file}{kept}")
         if not dry_run:
             apply_promotion(p, results)
+    _rebase(rebases, unreproducible, results, dry_run)
+
+
+@bench_app.command("rebase")
+def rebase(
+    algorithm: str = typer.Option(..., "--algorithm", help="The algorithm whose variant files to check, e.g. awac."),
+    tasks: str = typer.Option("", "--tasks", help="Only these tasks (default: every task)."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="List the new overrides, change nothing."),
+    results: Path = typer.Option(Path("benchmarks/results"), "--results", help=RESULTS_HELP),
+) -> None:
+    """Give each variant file the overrides that reproduce it under the current preset, after a preset change.
+
+    A variant's overrides are relative to the preset it ran under; when the preset changes, the fields it
+    changed are added to them (the file's results are untouched). `dexlab bench promote` does this too.
+    """
+    from worker.bench.promote import plan_rebases
+
+    rebases, unreproducible = plan_rebases(results, algorithm, _names(tasks) or None)
+    _rebase(rebases, unreproducible, results, dry_run)
+
+
+def _rebase(rebases: list[Rebase], unreproducible: list[Unreproducible], results: Path, dry_run: bool) -> None:
+    from worker.bench.promote import apply_rebase
+
+    for r in rebases:
+        typer.echo(f"{'would rebase' if dry_run else 'rebased'} {r.file}: overrides {json.dumps(r.overrides)}")
+        if not dry_run:
+            apply_rebase(r, results)
+    for u in unreproducible:
+        typer.echo(f"left {u.file} as it is: {u.reason}")
 
 
 @bench_app.command("report")

@@ -11,7 +11,7 @@ from backend.cli.main import app
 from backend.runs_service import build_train_config
 from tests.bench.factories import make_summary
 from worker.bench.plan import Variant
-from worker.bench.promote import apply_promotion, plain_job, plan_promotions
+from worker.bench.promote import apply_promotion, apply_rebase, plain_job, plan_promotions, plan_rebases
 from worker.bench.results import matches, read_result, write_result
 
 PRESET_CL_WEIGHT = build_train_config(algorithm="cl-sac", task="bottle")["cl_weight"]
@@ -69,3 +69,63 @@ def test_cli_dry_run_changes_nothing_and_a_refusal_exits_2(tmp_path: Path) -> No
     assert refused.exit_code == 2 and "--keep-old-as" in refused.output
     assert CliRunner().invoke(app, [*args, "--keep-old-as", "old"]).exit_code == 0
     assert not source.exists() and read_result(old).final.success_rate == 0.9
+
+
+def _old_variant_file(tmp_path: Path, label: str = "nocl", dataset: str | None = None) -> Path:
+    """A variant file run under the older preset (another actor learning rate) with its overrides then."""
+    summary = make_summary(success=0.7, variant=label, variant_overrides={"cl_weight": 0.0})
+    update = {"config": {**summary.config, "actor_lr": 1e-4}, **({"dataset": dataset} if dataset else {})}
+    return write_result(summary.model_copy(update=update), tmp_path)
+
+
+def test_promoting_keeps_a_preset_file_no_variant_file_replaces(tmp_path: Path) -> None:
+    orphan = make_summary(seed=97, success=0.3)
+    orphan_file = write_result(orphan.model_copy(update={"config": {**orphan.config, "actor_lr": 1e-4}}), tmp_path)
+    _variant_file(tmp_path, {"cl_weight": PRESET_CL_WEIGHT})
+    with pytest.raises(ValueError, match=r"cl-sac-97.json was run with other settings"):
+        plan_promotions(tmp_path, "cl-sac", "new", None)
+    promotions = plan_promotions(tmp_path, "cl-sac", "new", "old")
+    assert [p.variant_file is None for p in promotions] == [False, True]
+    for promotion in promotions:
+        apply_promotion(promotion, tmp_path)
+    assert not orphan_file.exists()
+    kept = read_result(tmp_path / "bottle" / "cl-sac-old-97.json")
+    assert (kept.variant_overrides, kept.final.success_rate) == ({"actor_lr": 1e-4}, 0.3)
+    assert matches(kept, plain_job(kept, Variant("old", "cl-sac", {"actor_lr": 1e-4})).config, 50)
+
+
+def test_rebase_adds_the_changed_preset_fields_to_a_variants_overrides(tmp_path: Path) -> None:
+    source = _old_variant_file(tmp_path)
+    before = read_result(source)
+    assert not matches(before, plain_job(before, Variant("nocl", "cl-sac", {"cl_weight": 0.0})).config, 50)
+    [rebase], left = plan_rebases(tmp_path, "cl-sac")
+    assert left == [] and rebase.overrides == {"cl_weight": 0.0, "actor_lr": 1e-4}
+    apply_rebase(rebase, tmp_path)
+    after = read_result(source)
+    assert after.final == before.final and after.config == before.config
+    assert matches(after, plain_job(after, Variant("nocl", "cl-sac", rebase.overrides)).config, 50)
+    assert plan_rebases(tmp_path, "cl-sac") == ([], [])
+
+
+def test_rebase_leaves_a_file_of_another_recording_and_says_why(tmp_path: Path) -> None:
+    source = _old_variant_file(tmp_path, dataset="repro-bottle")
+    before = source.read_text()
+    rebases, [left] = plan_rebases(tmp_path, "cl-sac")
+    assert rebases == [] and left.file == source and "learned from 'repro-bottle'" in left.reason
+    result = CliRunner().invoke(app, ["bench", "rebase", "--algorithm", "cl-sac", "--results", str(tmp_path)])
+    assert result.exit_code == 0 and f"left {source} as it is" in result.output
+    assert source.read_text() == before
+
+
+def test_cli_rebase_dry_run_changes_nothing_and_promote_rebases_the_other_variants(tmp_path: Path) -> None:
+    other = _old_variant_file(tmp_path)
+    before = other.read_text()
+    args = ["--algorithm", "cl-sac", "--results", str(tmp_path)]
+    dry = CliRunner().invoke(app, ["bench", "rebase", *args, "--dry-run"])
+    assert dry.exit_code == 0 and f"would rebase {other}" in dry.output and other.read_text() == before
+    _old_preset_file(tmp_path)
+    _variant_file(tmp_path, {"cl_weight": PRESET_CL_WEIGHT})
+    result = CliRunner().invoke(app, ["bench", "promote", "new", "--keep-old-as", "old", *args])
+    assert result.exit_code == 0, result.output
+    assert f"rebased {other}" in result.output
+    assert read_result(other).variant_overrides == {"cl_weight": 0.0, "actor_lr": 1e-4}
