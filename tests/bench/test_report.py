@@ -10,8 +10,16 @@ from typer.testing import CliRunner
 
 from tests.bench.factories import make_summary
 from worker.bench.curves import mean_curve, plot_curves
-from worker.bench.report import DISCUSSION_MARK, ablation_table, iqm_table, render, table_iii, table_iv
-from worker.bench.results import task_revision, write_result
+from worker.bench.report import (
+    DISCUSSION_MARK,
+    ablation_table,
+    iqm_table,
+    paired_ablation_table,
+    render,
+    table_iii,
+    table_iv,
+)
+from worker.bench.results import RunSummary, task_revision, write_result
 from worker.bench.stats import bootstrap_ci, iqm, stratified_bootstrap_ci
 
 
@@ -71,6 +79,22 @@ def test_ablation_table_appears_only_with_a_variant() -> None:
     assert [row.split(" | ")[0] for row in rows] == ["| BC+SAC", "| Ours (CL-SAC)", "| cl-sac-nocl"]
     assert '`{"cl_weight": 0}`' in rows[2] and "60.0% ± 0.0%" in rows[2]
     assert "cl-sac-nocl" not in table_iv(runs, "bottle")  # variants stay out of Table IV
+
+
+def test_paired_ablation_pairs_only_seeds_that_share_a_recording() -> None:
+    def on(summary: RunSummary, digest: str) -> RunSummary:
+        return summary.model_copy(update={"dataset_digest": digest})
+
+    runs = [on(make_summary("cl-sac", 42, 0.8), "a"), on(make_summary("cl-sac", 97, 1.0), "a"),
+            on(make_summary("bc-sac", 42, 0.9, variant="critic2", variant_overrides={"updates_per_step": 2}), "a"),
+            on(make_summary("bc-sac", 97, 0.5, variant="critic2", variant_overrides={"updates_per_step": 2}), "b"),
+            make_summary("bc-sac", 42, 0.1)]
+    table = paired_ablation_table(runs)
+    assert table is not None
+    [row] = table.splitlines()[2:]
+    assert row.startswith("| bottle | bc-sac-critic2 | 1 | 42: 80 vs 90 | 80.0% | 90.0% | -10.0 points | 0 / 0 / 1 |")
+    assert paired_ablation_table(runs[:2] + runs[3:]) is None
+    assert "### Paired on one recording" in render(runs, root=Path("r"), figure="f.png")
 
 
 def test_iqm_table_covers_every_task_and_the_stratified_total() -> None:

@@ -224,6 +224,29 @@ def ablation_table(runs: list[RunSummary], task: str) -> str | None:
     return "\n".join(rows)
 
 
+def paired_ablation_table(runs: list[RunSummary]) -> str | None:
+    """CL-SAC's preset files against each BC+SAC group, seed by seed, where both learned from one recording
+    (same `dataset_digest`): the ablation with the demos and the BC start held equal (None without a pair)."""
+    rows = ["| task | BC+SAC run | pairs | seeds: CL-SAC vs BC+SAC | CL-SAC mean | BC+SAC mean | difference "
+            "| CL-SAC ahead / level / behind |", "|---|---|---|---|---|---|---|---|"]
+    for task in tasks_of(runs):
+        groups = comparison(runs, task, variants=True)
+        ours = {(r.seed, r.dataset_digest): r for r in groups.get("cl-sac", []) if r.dataset_digest}
+        for name in (n for n in groups if n == "bc-sac" or n.startswith("bc-sac-")):
+            pairs = [(ours[(r.seed, r.dataset_digest)], r) for r in groups[name] if (r.seed, r.dataset_digest) in ours]
+            if not pairs:
+                continue
+            diffs = [a.final.success_rate - b.final.success_rate for a, b in pairs]
+            seeds = ", ".join(f"{a.seed}: {100 * a.final.success_rate:.0f} vs {100 * b.final.success_rate:.0f}"
+                              for a, b in pairs)
+            rows.append(f"| {task} | {display(name)} | {len(pairs)} | {seeds} "
+                        f"| {100 * np.mean([a.final.success_rate for a, _ in pairs]):.1f}% "
+                        f"| {100 * np.mean([b.final.success_rate for _, b in pairs]):.1f}% "
+                        f"| {100 * np.mean(diffs):+.1f} points "
+                        f"| {sum(d > 0 for d in diffs)} / {sum(d == 0 for d in diffs)} / {sum(d < 0 for d in diffs)} |")
+    return "\n".join(rows) if len(rows) > 2 else None
+
+
 def runs_table(runs: list[RunSummary]) -> str:
     """One row per comparison run and variant: its evaluation curve, final evaluation and dip, per seed."""
     rows = ["| task | run | seed | evaluations during training | final (Wilson 95%) | collisions | dropped | drop "
@@ -336,9 +359,15 @@ def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "
         if table:
             parts += [f"## Table III: BC over numbers of demonstrations, {TASK_TITLES.get(task, task)}", "", table, ""]
     ablations = [(task, ablation_table(runs, task)) for task in tasks]
-    if any(table for _, table in ablations):
-        parts += ["## Contrastive ablation", "",
-                  "CL-SAC against BC+SAC and the named variants, same seeds and budget; a variant's overrides are "
+    paired = paired_ablation_table(runs)
+    if any(table for _, table in ablations) or paired:
+        parts += ["## Contrastive ablation", ""]
+        if paired:
+            parts += ["### Paired on one recording", "",
+                      "CL-SAC's preset files against each BC+SAC run of the same seed that learned from the same "
+                      "demonstrations (same `dataset_digest`, so the same BC start); final success over each file's "
+                      "final evaluation.", "", paired, ""]
+        parts += ["CL-SAC against BC+SAC and the named variants, same seeds and budget; a variant's overrides are "
                   "applied on top of its algorithm's config.", ""]
         for task, table in ablations:
             if table:
