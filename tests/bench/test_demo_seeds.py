@@ -37,6 +37,7 @@ def test_reproduce_records_its_demos_stratified_unless_told_otherwise(monkeypatc
     calls: list[list[str]] = []
     counts = iter([0, 15])
     monkeypatch.setattr(rp, "usable_demos", lambda name: next(counts))
+    monkeypatch.setattr(rp, "recorded_episodes", lambda name: 0)
     monkeypatch.setattr(rp, "session_scope", contextlib.nullcontext)
     monkeypatch.setattr(rp, "create_token", lambda session, **kw: (None, "tok"))
     monkeypatch.setattr(rp, "start_gateway", lambda log: (object(), "ws://127.0.0.1:1234"))
@@ -51,6 +52,40 @@ def test_reproduce_records_its_demos_stratified_unless_told_otherwise(monkeypatc
     assert args[args.index("--dataset") + 1] == revised and args[args.index("--episodes") + 1] == batch
     assert ("--spread" in args) is spread and args[args.index("--seed") + 1] == "1"
     assert args[args.index("--url") + 1] == "ws://127.0.0.1:1234"  # its own gateway, not the configured port
+
+
+def _recorder(monkeypatch: pytest.MonkeyPatch) -> list[tuple[int, int]]:
+    """Fake the gateway and the database: every recorded episode succeeds; returns (episodes, seed) batches."""
+    import contextlib
+
+    import worker.bench.reproduce as rp
+
+    batches: list[tuple[int, int]] = []
+    total = lambda name: sum(n for n, _ in batches)  # noqa: E731 - one dataset
+    monkeypatch.setattr(rp, "usable_demos", total)
+    monkeypatch.setattr(rp, "recorded_episodes", total)
+    monkeypatch.setattr(rp, "session_scope", contextlib.nullcontext)
+    monkeypatch.setattr(rp, "create_token", lambda session, **kw: (None, "tok"))
+    monkeypatch.setattr(rp, "start_gateway", lambda log: (object(), "ws://127.0.0.1:1234"))
+    monkeypatch.setattr(rp, "stop_process", lambda proc: None)
+    monkeypatch.setattr(rp.subprocess, "run", lambda args, check: batches.append(
+        (int(args[args.index("--episodes") + 1]), int(args[args.index("--seed") + 1]))))
+    return batches
+
+
+@pytest.mark.parametrize("asks", [[[15], [5, 50]], [[50, 30]], [[5], [30], [50]]])
+def test_a_dataset_is_recorded_in_the_same_batches_whichever_run_asks_first(monkeypatch: pytest.MonkeyPatch,
+                                                                           asks: list[list[int]]):
+    """The main count's grid, then one grid up to Table III's 50, so the first 15 demos are the same grid
+    (and the same seeds) whether a 15-demo run or the 50-demo ablation recorded the dataset first."""
+    import worker.bench.reproduce as rp
+    from worker.bench.plan import ReproduceOptions, plan_jobs
+
+    batches = _recorder(monkeypatch)
+    for counts in asks:  # each list: one reproduce invocation's demo counts
+        opts = ReproduceOptions(algorithms=["bc"], seeds=[42], ablation=[c for c in counts if c != 15])
+        rp.record_demos(plan_jobs(opts), opts, Path("logs"), lambda text: None)
+    assert batches == [(15, 1), (35, 16)]
 
 
 def test_two_reproductions_record_through_gateways_of_their_own(dexlab_env: dict[str, str], tmp_path: Path):

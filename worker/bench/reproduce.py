@@ -47,6 +47,31 @@ def usable_demos(dataset: str) -> int:
             Episode.label == EpisodeLabel.success.value)) or 0)
 
 
+def recorded_episodes(dataset: str) -> int:
+    """Every episode recorded into `dataset`, whatever its status or label."""
+    with get_sessionmaker()() as session:
+        return int(session.scalar(select(func.count()).select_from(Episode).join(Dataset).where(
+            Dataset.name == dataset)) or 0)
+
+
+DEMO_POOL = max(ReproduceOptions().ablation)
+"""Demos a spread dataset holds after its second batch (Table III's largest count) unless a run asks for more."""
+
+
+def next_batch(have: int, count: int, demos: int, spread: bool) -> int:
+    """Episodes of the next recording batch of a dataset holding `have` usable demos, of `count` wanted.
+
+    A spread batch is one grid, so a dataset's placements depend on its batch sizes: the first batch is
+    always the main demo count's grid and the second one grid up to DEMO_POOL (or `count`, if more), in
+    whatever order runs ask for them, so the same demos come out wherever and by whichever process they
+    were recorded (2026-12-24: a Table III run that asked for 50 first made the ball's 15 another recording).
+    A consecutive batch takes two spares.
+    """
+    if not spread:
+        return count - have + 2
+    return (demos if have < demos else max(DEMO_POOL, count)) - have
+
+
 def demo_seed(recorded: int) -> int:
     """The sim-headset seed of the next recording batch: its episodes reset from demo_seed * 1000 on.
 
@@ -86,16 +111,17 @@ def record_demos(jobs: list[Job], opts: ReproduceOptions, log_dir: Path,
             with recording_lock(name):
                 have, recorded = usable_demos(name), 0
                 while have < count:
+                    before = recorded_episodes(name)
                     if gateway is None:
                         with session_scope() as session:
                             token = create_token(session, scope=Scope.write, name="bench-reproduce")[1]
                         gateway, url = start_gateway(log_dir / "gateway.log")
-                    batch = count - have + (0 if opts.spread else 2)  # a spread batch is one grid: no spares
+                    batch = next_batch(have, count, opts.demos, opts.spread)
                     say(f"recording {batch} demos of {task} through the gateway into {name!r}")
                     subprocess.run([*DEXLAB, "sim-headset", "--task", task, "--dataset", name, "--episodes",
                                     str(batch), "--rate", str(opts.headset_rate), "--fast", "--url", url,
                                     "--token", str(token),
-                                    "--seed", str(demo_seed(recorded)), *(["--spread"] if opts.spread else [])],
+                                    "--seed", str(demo_seed(before)), *(["--spread"] if opts.spread else [])],
                                    check=True)
                     recorded += batch
                     have = usable_demos(name)
