@@ -112,6 +112,7 @@ def _run(todo, opts, results: Path, workers: int, parallel: int, force: bool, co
     code_version()  # the commit of the tree the runs are queued from
     logs = rp.log_dir()
     rp.record_demos(todo, opts, logs, typer.echo)
+    _say_recordings(todo, results)
     procs = rp.start_workers(workers, logs)
     signal.signal(signal.SIGTERM, _interrupt)  # a terminated reproduce still stops the workers it started
     try:
@@ -137,6 +138,17 @@ def _run(todo, opts, results: Path, workers: int, parallel: int, force: bool, co
     finally:
         for proc in procs:
             rp.stop_process(proc)
+
+
+def _say_recordings(todo, results: Path) -> None:  # noqa: ANN001 - list[Job]
+    """Print which recording this machine's demos are, against the committed files' (D26)."""
+    from worker.bench.recordings import recording_digest, recording_notes
+    from worker.bench.results import load_results
+
+    wanted = {(j.dataset, j.key.n_demos) for j in todo if j.dataset and j.key.n_demos}
+    local = {(dataset, n): recording_digest(dataset, n) for dataset, n in wanted}
+    for line in recording_notes(todo, load_results(results), local):
+        typer.secho(line, fg="yellow" if line.startswith("note:") else None)
 
 
 def _interrupt(signum: int, frame: object) -> None:
