@@ -19,7 +19,7 @@ def _trainer(algo: str, env_factory=lambda seed: FakeGraspEnv(), **overrides):
 
 
 def test_the_critic_burst_runs_before_the_first_actor_update_and_leaves_the_actor_as_it_was():
-    trainer = _trainer("bc-sac", critic_burst_updates=50)
+    trainer = _trainer("bc-sac", critic_burst_updates=50, updates_per_step=1, policy_delay=2)  # its own cadence
     trainer.pretrain(lambda: False)
     agent, cfg = trainer.agent, trainer.cfg
     step = 0

@@ -76,7 +76,7 @@ class _ZeroAgent:
 def test_offsets_fill_the_replay_until_the_actor_starts_then_stop():
     cfg = config_object(resolve_config("bc-sac", "fast", {"learning_starts": 30, "critic_warmup_updates": 20,
                                                           "critic_burst_updates": 0, "total_env_steps": 120,
-                                                          "warmup_offset_std": 0.1}))
+                                                          "updates_per_step": 1, "warmup_offset_std": 0.1}))
     offset = EpisodeOffset(0.1, 0, EPISODE_STEPS, 8, seed=0)
     trainer = OffPolicyTrainer("bc-sac", cfg, _ZeroAgent(), FakeGraspEnv(), np.random.default_rng(0), Normaliser(),
                                None, torch.device("cpu"), offset)

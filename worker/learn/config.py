@@ -390,23 +390,24 @@ _FAST_FINETUNE = {
     #   falls later (60 % at 6k instead of 30 %), though it still falls (D17).
     "critic_burst_updates": 10_000,
 }
+# Two critic updates per env step, the actor's rate unchanged (policy delay 4: one actor update per two env
+# steps, as before) and the actor's start at step 3,000 as before (4,000 warm-up updates): on the ball the
+# actor follows a critic whose action slope is at chance when it starts (D21); with twice the critic updates
+# CL-SAC's five ball seeds ended at 80-98 % (mean 87 %) against 74-92 % (82 %) on one recording, and no
+# evaluation after the actor's start fell more than 10 points below BC's (D25). BC+SAC likewise: on the same
+# recording its ball seed 215 no longer falls 70 -> 10 % (worst drop 10 points over 15 runs, D26).
+_FAST_CRITIC2: dict[str, Any] = {"updates_per_step": 2, "policy_delay": 4, "critic_warmup_updates": 4_000}
 _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "sac": {**_FAST_SAC_FAMILY, "alpha": 0.01},
-    "bc-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE},
+    "bc-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, **_FAST_CRITIC2},
     # same-state negatives make the InfoNCE term action-sensitive (the paper's form is state-only), and
     # its gradient stops at the policy's mean: on the sampled action it also drove the exploration noise
     # down to log-std -5.1..-5.6 (BC+SAC: -3.1..-3.7); detached, -3.8 (ball seed 215: 16 -> 40 %, D13).
     # The actor's embeddings are not other rows' negatives: as negatives they pushed every action away from
     # the expert actions of the other states in the batch (60 % of the pull per state); without the push the
     # ball's finals rose by 10 points on average over five seeds (72 -> 82 %), bottle and drill unchanged (D20)
-    # Two critic updates per env step, the actor's rate unchanged (policy delay 4: one actor update per two
-    # env steps, as before) and the actor's start at step 3,000 as before (4,000 warm-up updates): on the
-    # ball the actor follows a critic whose action slope is at chance when it starts (D21); with twice the
-    # critic updates the ball's five seeds ended at 80-98 % (mean 87 %) against 74-92 % (82 %) on one
-    # recording, and no evaluation after the actor's start fell more than 10 points below BC's (D25).
-    "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, "cl_same_state_negatives": 8, "cl_detach_std": True,
-               "cl_actor_negatives": False, "updates_per_step": 2, "policy_delay": 4,
-               "critic_warmup_updates": 4_000},
+    "cl-sac": {**_FAST_SAC_FAMILY, **_FAST_FINETUNE, **_FAST_CRITIC2, "cl_same_state_negatives": 8,
+               "cl_detach_std": True, "cl_actor_negatives": False},
     # AWAC: with advantages divided by mean|Q| (normalize_adv), lambda 1 leaves every weight at ~1.02, so
     # the actor clones its own failed replay as much as the demos (10-24 % on the bottle); lambda 0.02
     # makes the weights tell good actions from bad (44 %), and its noise is capped as for BC+SAC. Its
