@@ -142,12 +142,10 @@ def _run(todo, opts, results: Path, workers: int, parallel: int, force: bool, co
 
 def _say_recordings(todo, results: Path) -> None:  # noqa: ANN001 - list[Job]
     """Print which recording this machine's demos are, against the committed files' (D26)."""
-    from worker.bench.recordings import recording_digest, recording_notes
+    from worker.bench.recordings import local_digests, recording_notes
     from worker.bench.results import load_results
 
-    wanted = {(j.dataset, j.key.n_demos) for j in todo if j.dataset and j.key.n_demos}
-    local = {(dataset, n): recording_digest(dataset, n) for dataset, n in wanted}
-    for line in recording_notes(todo, load_results(results), local):
+    for line in recording_notes(local_digests(todo), load_results(results)):
         typer.secho(line, fg="yellow" if line.startswith("note:") else None)
 
 

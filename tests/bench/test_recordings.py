@@ -18,18 +18,18 @@ def _committed(*digests: str):  # noqa: ANN202
 def test_a_recording_other_than_some_committed_files_is_a_note_naming_both() -> None:
     jobs = _jobs()
     key = (jobs[0].dataset, 15)
-    [line] = recording_notes(jobs, _committed("aaaaaaaa11", "bbbbbbbb22", "bbbbbbbb22"), {key: "aaaaaaaa11"})
+    [line] = recording_notes({key: "aaaaaaaa11"}, _committed("aaaaaaaa11", "bbbbbbbb22", "bbbbbbbb22"))
     assert line.startswith(f"note: {jobs[0].dataset} (15 demos) is recording aaaaaaaa here; 1 committed files")
     assert "others from bbbbbbbb (2 files)" in line
 
 
 def test_the_same_recording_as_every_committed_file_is_said_plainly() -> None:
     jobs = _jobs()
-    [line] = recording_notes(jobs, _committed("cccccccc", "cccccccc"), {(jobs[0].dataset, 15): "cccccccc"})
+    [line] = recording_notes({(jobs[0].dataset, 15): "cccccccc"}, _committed("cccccccc", "cccccccc"))
     assert not line.startswith("note:") and "as all 2 committed files of it" in line
 
 
 def test_no_line_without_committed_digests_or_local_demos() -> None:
     jobs = _jobs()
-    assert recording_notes(jobs, [make_summary()], {(jobs[0].dataset, 15): "cccccccc"}) == []
-    assert recording_notes(jobs, _committed("cccccccc"), {}) == []
+    assert recording_notes({(jobs[0].dataset, 15): "cccccccc"}, [make_summary()]) == []
+    assert recording_notes({}, _committed("cccccccc")) == []

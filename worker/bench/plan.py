@@ -142,13 +142,18 @@ def plan_job(opts: ReproduceOptions, task: str, algo: str, variant: Variant | No
                dataset=dataset_name(opts, task) if uses_demos else None)
 
 
+def reproduces(summary: RunSummary, job: Job, final_episodes: int) -> bool:
+    """True when `job` with a `final_episodes` final evaluation would produce `summary` (dataset and config)."""
+    return summary.dataset == job.dataset and matches(summary, job.config, final_episodes)
+
+
 def existing(job: Job, root: Path, final_episodes: int) -> RunSummary | None:
     """The job's result file when it exists and matches its config, dataset and final-evaluation size."""
     path = job.key.path(root)
     if not path.exists():
         return None
     summary = read_result(path)
-    return summary if summary.dataset == job.dataset and matches(summary, job.config, final_episodes) else None
+    return summary if reproduces(summary, job, final_episodes) else None
 
 
 def pending(jobs: list[Job], root: Path, final_episodes: int, force: bool = False) -> tuple[list[Job], list[Job]]:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from worker.bench.plan import Job, ReproduceOptions, Variant, plan_job
+from worker.bench.plan import Job, ReproduceOptions, Variant, plan_job, reproduces
 from worker.bench.results import (
     RunSummary,
     canonical,
@@ -84,29 +84,30 @@ def _variant_of(summary: RunSummary, overrides: dict[str, Any] | None = None) ->
     return Variant(summary.variant, summary.algorithm, summary.variant_overrides if overrides is None else overrides)
 
 
-def _reproduced(summary: RunSummary, job: Job) -> bool:
-    return summary.dataset == job.dataset and matches(summary, job.config, summary.final_episodes)
+def _differences(summary: RunSummary, job: Job) -> str:
+    """`field=value, ...` of the file's config where it differs from the job's (else: its task revision)."""
+    fields = differing(resolved_config(summary), job.config)
+    return ", ".join(f"{k}={v!r}" for k, v in fields.items()) or "its task revision"
 
 
 def _why_not(summary: RunSummary, job: Job) -> str:
     if summary.dataset != job.dataset:
         return f"learned from {summary.dataset!r}, its runs now from {job.dataset!r}"
-    fields = differing(resolved_config(summary), job.config)
-    return "differs in " + (", ".join(f"{k}={v!r}" for k, v in fields.items()) or "its task revision")
+    return f"differs in {_differences(summary, job)}"
 
 
 def rebased(summary: RunSummary, root: Path) -> Rebase | Unreproducible | None:
     """What `summary` (a variant file) needs under the current preset: nothing (None), new overrides, or it
     cannot be reproduced at all."""
     job = plain_job(summary, _variant_of(summary))
-    if _reproduced(summary, job):
+    if reproduces(summary, job, summary.final_episodes):
         return None
     path = summary.key.path(root)
     if summary.dataset != job.dataset:
         return Unreproducible(path, _why_not(summary, job))
     overrides = {**summary.variant_overrides, **differing(resolved_config(summary), job.config)}
     new_job = plain_job(summary, _variant_of(summary, overrides))
-    if not _reproduced(summary, new_job):
+    if not reproduces(summary, new_job, summary.final_episodes):
         return Unreproducible(path, _why_not(summary, new_job))
     return Rebase(path, overrides)
 
@@ -181,10 +182,8 @@ def plan_promotions(root: Path, algorithm: str, variant: str, keep_old_as: str |
         if summary.dataset != job.dataset:
             raise ValueError(f"{source}: learned from {summary.dataset!r}, the preset's runs from {job.dataset!r}")
         if not matches(summary, job.config, summary.final_episodes):
-            fields = differing(resolved_config(summary), job.config)
             raise ValueError(f"{source}: not what the {summary.preset} preset runs now (differs in "
-                             f"{', '.join(f'{k}={v!r}' for k, v in fields.items()) or 'its task revision'}); "
-                             "change the preset first")
+                             f"{_differences(summary, job)}); change the preset first")
         target = job.key.path(root)
         kept, overrides = None, {}
         if target.exists():

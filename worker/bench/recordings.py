@@ -25,18 +25,22 @@ def recording_digest(dataset: str, n_demos: int) -> str | None:
     return Demonstrations.from_episode_arrays(episodes).digest() if episodes else None
 
 
-def recording_notes(jobs: Iterable[Job], committed: Iterable[RunSummary],
-                    local: dict[tuple[str, int], str | None]) -> list[str]:
-    """One line per dataset and demo count the jobs learn from: this machine's digest (`local`) against the
+def local_digests(jobs: Iterable[Job]) -> dict[tuple[str, int], str | None]:
+    """This machine's `recording_digest` of every dataset and demo count the jobs learn from."""
+    wanted = {(j.dataset, j.key.n_demos) for j in jobs if j.dataset and j.key.n_demos}
+    return {(dataset, n): recording_digest(dataset, n) for dataset, n in wanted}
+
+
+def recording_notes(local: dict[tuple[str, int], str | None], committed: Iterable[RunSummary]) -> list[str]:
+    """One line per dataset and demo count of `local` (this machine's digests): its digest against the
     digests of the committed files that learned from the same dataset and count."""
-    wanted = sorted({(j.dataset, j.key.n_demos) for j in jobs if j.dataset and j.key.n_demos})
     theirs: dict[tuple[str, int], Counter[str]] = {}
     for r in committed:
         if r.dataset and r.n_demos and r.dataset_digest:
             theirs.setdefault((r.dataset, r.n_demos), Counter())[r.dataset_digest] += 1
     lines = []
-    for dataset, n in wanted:
-        mine, counts = local.get((dataset, n)), theirs.get((dataset, n), Counter())
+    for (dataset, n), mine in sorted(local.items()):
+        counts = theirs.get((dataset, n), Counter())
         if mine is None or not counts:
             continue
         others = ", ".join(f"{d[:8]} ({k} files)" for d, k in sorted(counts.items()) if d != mine)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
-from sqlalchemy import func, select
+from sqlalchemy import ColumnElement, func, select
 from sqlalchemy.orm import Session
 
 from backend.config import get_settings
@@ -39,19 +39,21 @@ from worker.learn.evaluation import EVAL_SEED_OFFSET
 DEXLAB = [sys.executable, "-m", "backend.cli"]
 
 
-def usable_demos(dataset: str) -> int:
-    """Complete, success-labelled episodes of `dataset`."""
+def _episodes(dataset: str, *where: ColumnElement[bool]) -> int:
     with get_sessionmaker()() as session:
         return int(session.scalar(select(func.count()).select_from(Episode).join(Dataset).where(
-            Dataset.name == dataset, Episode.status == EpisodeStatus.complete.value,
-            Episode.label == EpisodeLabel.success.value)) or 0)
+            Dataset.name == dataset, *where)) or 0)
+
+
+def usable_demos(dataset: str) -> int:
+    """Complete, success-labelled episodes of `dataset`."""
+    return _episodes(dataset, Episode.status == EpisodeStatus.complete.value,
+                     Episode.label == EpisodeLabel.success.value)
 
 
 def recorded_episodes(dataset: str) -> int:
     """Every episode recorded into `dataset`, whatever its status or label."""
-    with get_sessionmaker()() as session:
-        return int(session.scalar(select(func.count()).select_from(Episode).join(Dataset).where(
-            Dataset.name == dataset)) or 0)
+    return _episodes(dataset)
 
 
 DEMO_POOL = max(ReproduceOptions().ablation)
