@@ -9,6 +9,7 @@ import pytest
 
 from tests.bench.factories import make_summary
 from worker.bench.results import is_stale, load_results, matches, read_result, task_revision, write_result
+from worker.bench.summary import describe_cpu
 
 
 def test_file_names_separate_comparison_variants_and_the_bc_ablation(tmp_path: Path) -> None:
@@ -94,3 +95,18 @@ def test_a_file_from_an_older_task_revision_is_stale_and_never_matches(tmp_path:
     stale = read_result(path)
     assert stale.task_revision == 1 < task_revision("bottle")
     assert is_stale(stale) and not matches(stale, config, 50)
+
+
+def test_cpu_signature_names_vendor_family_model_and_widest_vector_unit() -> None:
+    zen3 = {"vendor_id": "AuthenticAMD", "cpu family": "25", "model": "1", "flags": "fpu sse2 avx avx2 fma"}
+    assert describe_cpu(zen3) == "AuthenticAMD 25/1 avx2"
+    assert describe_cpu({**zen3, "model": "17", "flags": "sse2 avx avx2 avx512f"}) == "AuthenticAMD 25/17 avx512f"
+    assert describe_cpu({"model name": "qemu"}) is None
+
+
+def test_a_file_from_before_the_cpu_field_still_reads(tmp_path: Path) -> None:
+    path = write_result(make_summary(), tmp_path)
+    data = json.loads(path.read_text())
+    del data["machine"]["cpu"]
+    path.write_text(json.dumps(data))
+    assert read_result(path).machine.cpu is None

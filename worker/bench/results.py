@@ -88,6 +88,10 @@ class Machine(_Model):
     processor: str
     cores: int
     platform: str
+    cpu: str | None = None
+    """CPU vendor, family, model and widest vector unit (e.g. "AuthenticAMD 25/1 avx2"): two machines that
+    both say "AMD EPYC" have recorded the same placements as different demonstrations (docs/results.md D27);
+    None in files from before the field."""
 
 
 class RunSummary(_Model):

@@ -7,6 +7,7 @@ import os
 import platform
 import subprocess
 from collections import defaultdict
+from collections.abc import Mapping
 from datetime import UTC, datetime
 from functools import cache
 from pathlib import Path
@@ -87,7 +88,7 @@ def summarise(session: Session, job: Job, run: Run, eval_run: Run, *, final_epis
         wall_s=max(_duration(run), points[-1].wall_s if points else 0.0), eval_wall_s=_duration(eval_run),
         dataset=job.dataset, dataset_digest=_demo_digest(run), code=code_version(),
         machine=Machine(host=platform.node(), worker=run.worker, processor=processor(), cores=os.cpu_count() or 0,
-                        platform=platform.platform()),
+                        platform=platform.platform(), cpu=cpu_signature()),
         run_id=run.id, eval_run_id=eval_run.id,
         finished_at=_utc(eval_run.finished_at),
         command=command)
@@ -129,13 +130,37 @@ def code_version() -> CodeVersion:
     return CodeVersion(commit=commit, dirty=dirty)
 
 
+def _cpuinfo() -> dict[str, str]:
+    """The first processor's fields of /proc/cpuinfo ({} where there is none)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return {}
+    fields: dict[str, str] = {}
+    for line in text.split("\n\n", 1)[0].splitlines():
+        key, sep, value = line.partition(":")
+        if sep:
+            fields[key.strip()] = value.strip()
+    return fields
+
+
+@cache
+def cpu_signature() -> str | None:
+    """This machine's `describe_cpu`."""
+    return describe_cpu(_cpuinfo())
+
+
+def describe_cpu(info: Mapping[str, str]) -> str | None:
+    """Vendor, family/model and widest vector unit of a /proc/cpuinfo entry, e.g. "AuthenticAMD 25/1 avx2"
+    (None without a vendor)."""
+    if not info.get("vendor_id"):
+        return None
+    flags = set(info.get("flags", "").split())
+    vector = next((f for f in ("avx512f", "avx2", "avx", "sse2") if f in flags), "none")
+    return f"{info['vendor_id']} {info.get('cpu family', '?')}/{info.get('model', '?')} {vector}"
+
+
 @cache
 def processor() -> str:
     """The CPU model (from /proc/cpuinfo where there is one)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+    return _cpuinfo().get("model name") or platform.processor() or platform.machine()
