@@ -1,7 +1,7 @@
 """Which recording this machine's demonstrations are, against the recordings the committed files learned from.
 
 The gateway records the same placements anew on every machine, and two machines have given two recordings
-(docs/results.md D22, D26). A run on another recording than a committed file of the same seed is not paired
+(docs/results.md D22, D26, D27). A run on another recording than a committed file of the same seed is not paired
 with it, so `dexlab bench reproduce` says so before it trains.
 """
 
