@@ -395,7 +395,8 @@ _FAST_FINETUNE = {
 # actor follows a critic whose action slope is at chance when it starts (D21); with twice the critic updates
 # CL-SAC's five ball seeds ended at 80-98 % (mean 87 %) against 74-92 % (82 %) on one recording, and no
 # evaluation after the actor's start fell more than 10 points below BC's (D25). BC+SAC likewise: on the same
-# recording its ball seed 215 no longer falls 70 -> 10 % (worst drop 10 points over 15 runs, D26).
+# recording its ball seed 215 no longer falls 70 -> 10 % (worst drop 10 points over 15 runs, D26). On the
+# other recording of the same placements the ball's seeds 42 / 215 still fall 25-55 points (D27).
 _FAST_CRITIC2: dict[str, Any] = {"updates_per_step": 2, "policy_delay": 4, "critic_warmup_updates": 4_000}
 _FAST_BY_ALGO: dict[str, dict[str, Any]] = {
     "sac": {**_FAST_SAC_FAMILY, "alpha": 0.01},
