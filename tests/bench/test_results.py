@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from tests.bench.factories import make_summary
 from worker.bench.results import is_stale, load_results, matches, read_result, task_revision, write_result
-from worker.bench.summary import describe_cpu
+from worker.bench.summary import describe_cpu, numerics
 
 
 def test_file_names_separate_comparison_variants_and_the_bc_ablation(tmp_path: Path) -> None:
@@ -95,6 +98,15 @@ def test_a_file_from_an_older_task_revision_is_stale_and_never_matches(tmp_path:
     stale = read_result(path)
     assert stale.task_revision == 1 < task_revision("bottle")
     assert is_stale(stale) and not matches(stale, config, 50)
+
+
+def test_numerics_names_the_code_paths_the_environment_leaves_numpy_and_torch() -> None:
+    code = "from worker.bench.summary import numerics; print(numerics())"
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR",
+           "ATEN_CPU_CAPABILITY": "default"}
+    lowered = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert lowered.stdout.strip() == "numpy baseline, torch DEFAULT"
+    assert numerics().startswith("numpy ") and ", torch " in numerics()
 
 
 def test_cpu_signature_names_vendor_family_model_and_widest_vector_unit() -> None:

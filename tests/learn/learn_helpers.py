@@ -70,7 +70,7 @@ def demos() -> Demonstrations:
     return Demonstrations.from_episode_arrays(expert_episodes(3))
 
 
-def train(algo: str, tmp: pathlib.Path, hooks=None, **overrides):
+def train(algo: str, tmp: pathlib.Path, hooks=None, seed: int = 3, **overrides):
     config = {
         **TINY,
         "total_env_steps": 300,
@@ -86,7 +86,7 @@ def train(algo: str, tmp: pathlib.Path, hooks=None, **overrides):
         algo=algo,
         task="fake",
         config=config,
-        seed=3,
+        seed=seed,
         demos=demos(),
         hooks=hooks,
         checkpoint_dir=tmp,

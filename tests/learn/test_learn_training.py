@@ -59,6 +59,20 @@ def test_resume_continues_at_checkpoint_step_without_duplicate_metric_steps(algo
     assert [e["step"] for e in second.evaluations][0] == (100 if algo == "bc" else 150)
 
 
+@pytest.mark.parametrize(("change", "named"), [({"seed": 4}, "seed 3 there, 4 here"), ({"lr": 1e-4}, "config ")])
+def test_resume_refuses_a_checkpoint_of_another_training(change, named, tmp_path):
+    from worker.learn import checkpoint
+
+    first, _ = train("sac", tmp_path, hooks=RecordingHooks(stop_after_checkpoint=100))
+    assert first.status == "cancelled"
+    left = [p.name for p in checkpoint.list_checkpoints(tmp_path)]
+    with pytest.raises(ValueError, match=f"belongs to another training \\(.*{named}"):
+        train("sac", tmp_path, **change)
+    assert [p.name for p in checkpoint.list_checkpoints(tmp_path)] == left  # nothing overwritten
+    again, _ = train("sac", tmp_path)  # the training it belongs to still resumes from it
+    assert again.status == "succeeded" and again.evaluations[0]["step"] == 150
+
+
 def test_resume_restores_networks_optimisers_and_buffer(tmp_path):
     from worker.learn import checkpoint
 

@@ -92,6 +92,10 @@ class Machine(_Model):
     """CPU vendor, family, model and widest vector unit (e.g. "AuthenticAMD 25/1 avx2"): two machines that
     both say "AMD EPYC" have recorded the same placements as different demonstrations (docs/results.md D27);
     None in files from before the field."""
+    numerics: str | None = None
+    """The vector code paths numpy and torch dispatched to in the process that wrote the file, e.g. "numpy
+    X86_V3, torch AVX2": they, not the CPU, decide which recording the gateway makes and the training's last
+    bits (docs/results.md D28); None in files from before the field."""
 
 
 class RunSummary(_Model):

@@ -88,7 +88,7 @@ def summarise(session: Session, job: Job, run: Run, eval_run: Run, *, final_epis
         wall_s=max(_duration(run), points[-1].wall_s if points else 0.0), eval_wall_s=_duration(eval_run),
         dataset=job.dataset, dataset_digest=_demo_digest(run), code=code_version(),
         machine=Machine(host=platform.node(), worker=run.worker, processor=processor(), cores=os.cpu_count() or 0,
-                        platform=platform.platform(), cpu=cpu_signature()),
+                        platform=platform.platform(), cpu=cpu_signature(), numerics=numerics()),
         run_id=run.id, eval_run_id=eval_run.id,
         finished_at=_utc(eval_run.finished_at),
         command=command)
@@ -158,6 +158,17 @@ def describe_cpu(info: Mapping[str, str]) -> str | None:
     flags = set(info.get("flags", "").split())
     vector = next((f for f in ("avx512f", "avx2", "avx", "sse2") if f in flags), "none")
     return f"{info['vendor_id']} {info.get('cpu family', '?')}/{info.get('model', '?')} {vector}"
+
+
+@cache
+def numerics() -> str:
+    """The widest numpy dispatch target enabled here and torch's CPU capability, e.g. "numpy X86_V4, torch
+    AVX512"; `NPY_DISABLE_CPU_FEATURES` and `ATEN_CPU_CAPABILITY` lower them (docs/results.md D28)."""
+    import torch
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+
+    enabled = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+    return f"numpy {enabled[-1] if enabled else 'baseline'}, torch {torch.backends.cpu.get_cpu_capability()}"
 
 
 @cache

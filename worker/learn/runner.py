@@ -8,6 +8,7 @@ On cancel the run writes a final checkpoint, so resuming continues exactly where
 are asked right after every checkpoint, so a stop requested there takes effect at that step.
 """
 
+import json
 import pathlib
 import time
 from dataclasses import dataclass, field
@@ -23,7 +24,7 @@ from worker.learn.demos import Demonstrations
 from worker.learn.evaluation import EVAL_SEED_OFFSET, convergence, evaluate
 from worker.learn.exploration import EpisodeOffset
 from worker.learn.loops import BCTrainer, Normaliser, OffPolicyTrainer, OnPolicyTrainer, demo_buffer
-from worker.learn.policy import LoadedPolicy, export_policy
+from worker.learn.policy import LoadedPolicy, export_policy, sha256
 
 OFFSET_SEED = 104_729
 """Added to the run seed for the warm-up offsets' own RNG stream (see `EpisodeOffset`)."""
@@ -164,7 +165,8 @@ def run_training(
     stop = _Stopper(hooks)
     trainer = _build(algo, cfg, env_factory, seed, rng, norm, demos, dev, stop)
     session = _Session(
-        algo, task, cfg_dict, cfg, seed, trainer, hooks, checkpoint_dir, env_factory, norm, stop, rng
+        algo, task, cfg_dict, cfg, seed, trainer, hooks, checkpoint_dir, env_factory, norm, stop, rng,
+        fingerprint=training_fingerprint(task, seed, cfg_dict, demos),
     )
     try:
         return session.run()
@@ -172,11 +174,23 @@ def run_training(
         trainer.close()
 
 
+def training_fingerprint(task: str, seed: int, cfg_dict: dict, demos: Demonstrations | None) -> dict[str, object]:
+    """What a checkpoint must match, besides its algorithm, to be resumed: task, seed, resolved config and
+    demonstrations.
+
+    Checkpoints live under the run's id, and a fresh database numbers its runs from 1 again, so a stale data
+    directory can hold another training's checkpoints under this run's id."""
+    config = json.dumps(cfg_dict, sort_keys=True, default=list)
+    return {"task": task, "seed": seed, "config": sha256(config.encode())[:16],
+            "demos": demos.digest() if demos is not None else None}
+
+
 class _Session:
     """The step loop with logging, evaluation, checkpoints and cancellation around a trainer."""
 
     def __init__(
-        self, algo, task, cfg_dict, cfg, seed, trainer, hooks, checkpoint_dir, env_factory, norm, stop, rng
+        self, algo, task, cfg_dict, cfg, seed, trainer, hooks, checkpoint_dir, env_factory, norm, stop, rng,
+        fingerprint: dict[str, object] | None = None,
     ):
         self.algo, self.task, self.cfg_dict, self.cfg, self.seed = algo, task, cfg_dict, cfg, seed
         self.trainer, self.hooks, self.dir, self.env_factory = trainer, hooks, checkpoint_dir, env_factory
@@ -184,6 +198,7 @@ class _Session:
         self.step, self.evals, self.wall_offset, self.last_logged = 0, [], 0.0, -1
         self.last_eval: dict | None = None
         self.last_checkpoint = 0
+        self.fingerprint = fingerprint
 
     def run(self) -> TrainingResult:
         cfg, trainer = self.cfg, self.trainer
@@ -290,6 +305,7 @@ class _Session:
             "torch_rng": torch.get_rng_state(),
             "numpy_rng": self.rng.bit_generator.state,
             "algorithm": self.algo,
+            "fingerprint": self.fingerprint,
         }
         if torch.cuda.is_available():
             state["cuda_rng"] = torch.cuda.get_rng_state_all()
@@ -304,6 +320,13 @@ class _Session:
         step, state = latest
         if state["algorithm"] != self.algo:
             raise ValueError(f"Checkpoint in {self.dir} is for {state['algorithm']!r}, not {self.algo!r}")
+        theirs = state.get("fingerprint")  # None: written before checkpoints carried one
+        if theirs is not None and self.fingerprint is not None and theirs != self.fingerprint:
+            differ = ", ".join(f"{k} {theirs.get(k)!r} there, {v!r} here"
+                               for k, v in self.fingerprint.items() if theirs.get(k) != v)
+            raise ValueError(f"Checkpoint in {self.dir} belongs to another training ({differ}), left there by "
+                             "another database's run of the same id: move the directory away to train this "
+                             "run from the start (nothing was overwritten)")
         self.trainer.load_state_dict(state["trainer"])
         self.step, self.evals, self.last_eval = step, list(state["evals"]), state["last_eval"]
         self.wall_offset, self.last_logged, self.last_checkpoint = float(state["wall_s"]), step, step
