@@ -236,3 +236,14 @@ def test_every_run_table_shows_dropped_grasps_where_the_file_recorded_them() -> 
     rows = runs_table([old, new]).splitlines()
     assert "| dropped |" in rows[0]
     assert "| 10% | – |" in rows[2] and "| 10% | 12% |" in rows[3]  # collisions, then dropped
+
+
+def test_figures_draw_each_methods_preset_runs_not_named_variants() -> None:
+    from worker.bench.curves import plotted_groups
+
+    runs = [make_summary("cl-sac", seed=1), make_summary("cl-sac", seed=2),
+            make_summary("cl-sac", seed=1, variant="cl01", variant_overrides={"cl_weight": 0.1}),
+            make_summary("sac", seed=1)]
+    groups = plotted_groups(runs, "bottle")
+    assert sorted(groups) == ["cl-sac", "sac"]
+    assert [r.seed for r in groups["cl-sac"]] == [1, 2] and all(r.variant is None for r in groups["cl-sac"])

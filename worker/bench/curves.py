@@ -14,6 +14,14 @@ DIAGNOSTIC_KEYS = ("charts/success_rate", "diag/demo_mse", "losses/alpha", "valu
 MAX_PANELS = 8
 
 
+def plotted_groups(runs: list[RunSummary], task: str) -> dict[str, list[RunSummary]]:
+    """The groups the figures draw for `task`: each method's preset runs, no named variants.
+
+    Variants have their own paired tables on the page; drawn here they hid the methods (40-odd lines).
+    """
+    return comparison(runs, task)
+
+
 def mean_curve(runs: list[RunSummary]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(steps, mean, min, max) of evaluation success over the steps every run evaluated at."""
     by_step = [{p.step: p.success_rate for p in r.evaluations} for r in runs]
@@ -34,7 +42,7 @@ def plot_curves(runs: list[RunSummary], tasks: list[str], out: Path) -> None:
 
     fig, axes = plt.subplots(1, max(1, len(tasks)), figsize=(5.5 * max(1, len(tasks)), 3.8), squeeze=False)
     for ax, task in zip(axes[0], tasks, strict=False):
-        for name, group in comparison(runs, task, variants=True).items():
+        for name, group in plotted_groups(runs, task).items():
             if name == "bc":
                 ax.axhline(float(np.mean([r.final.success_rate for r in group])), color="gray", linestyle="--",
                            label="BC (final)")
@@ -42,8 +50,7 @@ def plot_curves(runs: list[RunSummary], tasks: list[str], out: Path) -> None:
             steps, mean, low, high = mean_curve(group)
             if not steps.size:
                 continue
-            style = "--" if group[0].variant else "-"
-            (line,) = ax.plot(steps, mean, style, label=f"{display(name)} (n={len(group)})")
+            (line,) = ax.plot(steps, mean, "-", label=f"{display(name)} (n={len(group)})")
             ax.fill_between(steps, low, high, alpha=0.15, color=line.get_color())
         ax.set_title(TASK_TITLES.get(task, task))
         ax.set_xlabel("environment steps")
@@ -89,12 +96,12 @@ def plot_diagnostics(runs: list[RunSummary], tasks: list[str], out: Path) -> boo
 
     fig, axes = plt.subplots(len(tasks), len(keys), figsize=(3.6 * len(keys), 2.8 * len(tasks)), squeeze=False)
     for row, task in zip(axes, tasks, strict=True):
-        groups = {n: g for n, g in comparison(runs, task, variants=True).items() if n != "bc"}
+        groups = {n: g for n, g in plotted_groups(runs, task).items() if n != "bc"}
         for ax, key in zip(row, keys, strict=True):
             for name, group in groups.items():
                 steps, mean = mean_metric(group, key)
                 if steps.size:
-                    ax.plot(steps, mean, "--" if group[0].variant else "-", label=display(name), linewidth=1.2)
+                    ax.plot(steps, mean, "-", label=display(name), linewidth=1.2)
             ax.set_title(f"{TASK_TITLES.get(task, task)}: {key}", fontsize=8)
             ax.tick_params(labelsize=7)
             ax.grid(alpha=0.3)

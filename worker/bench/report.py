@@ -380,7 +380,8 @@ def render(runs: list[RunSummary], *, root: Path, figure: str, previous: str = "
     parts += ["## Aggregate over seeds and tasks (interquartile mean, stratified bootstrap)", "",
               iqm_table(runs, tasks), "", "## Learning curves (Fig. 6)", "",
               "Evaluation success over environment steps, mean over seeds with a min-max band (steps where every "
-              "seed evaluated); dashed: named variants.", "", f"![learning curves]({figure})", ""]
+              "seed evaluated); each method's preset runs (named variants: the *Every run* table and the method "
+              "notes).", "", f"![learning curves]({figure})", ""]
     if diagnostics:
         parts += ["## Training diagnostics", "",
                   "Training metrics from the result files (bucket means), mean over seeds: training-episode success, "
