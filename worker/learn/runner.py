@@ -190,7 +190,7 @@ class _Session:
 
     def __init__(
         self, algo, task, cfg_dict, cfg, seed, trainer, hooks, checkpoint_dir, env_factory, norm, stop, rng,
-        fingerprint: dict[str, object] | None = None,
+        fingerprint: dict[str, object],
     ):
         self.algo, self.task, self.cfg_dict, self.cfg, self.seed = algo, task, cfg_dict, cfg, seed
         self.trainer, self.hooks, self.dir, self.env_factory = trainer, hooks, checkpoint_dir, env_factory
@@ -321,7 +321,7 @@ class _Session:
         if state["algorithm"] != self.algo:
             raise ValueError(f"Checkpoint in {self.dir} is for {state['algorithm']!r}, not {self.algo!r}")
         theirs = state.get("fingerprint")  # None: written before checkpoints carried one
-        if theirs is not None and self.fingerprint is not None and theirs != self.fingerprint:
+        if theirs is not None and theirs != self.fingerprint:
             differ = ", ".join(f"{k} {theirs.get(k)!r} there, {v!r} here"
                                for k, v in self.fingerprint.items() if theirs.get(k) != v)
             raise ValueError(f"Checkpoint in {self.dir} belongs to another training ({differ}), left there by "
